@@ -17,6 +17,10 @@ class TimeStepError(ParameterError):
     """A time step above the critical one."""
 
 
+class ConvergenceError(RockImpactError, ArithmeticError):
+    """An implicit update that did not converge; the message names the step and the state."""
+
+
 class NonFiniteError(RockImpactError, FloatingPointError):
     """A run produced a NaN or an infinity; the message names the step, the body and the
     quantity."""

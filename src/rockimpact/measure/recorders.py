@@ -36,6 +36,15 @@ class Table:
         self.units = dict(units or {})
         self._rows: list[tuple] = []
 
+    @classmethod
+    def from_array(cls, columns, data: np.ndarray, units=None) -> "Table":
+        """A table holding the rows of the 2-D array ``data`` (one column per name)."""
+        table = cls(columns, units)
+        if data.ndim != 2 or data.shape[1] != len(table.columns):
+            raise ValueError(f"data of shape {data.shape} does not fit {len(table.columns)} columns")
+        table._rows = list(map(tuple, data.tolist()))
+        return table
+
     def append(self, *row) -> None:
         self._rows.append(tuple(float(v) for v in row))
 

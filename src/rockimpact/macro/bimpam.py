@@ -1,0 +1,211 @@
+"""BIMPAM: the upscaled visco-plastic macroelement of a block impacting a granular stratum
+(di Prisco & Vecchiotti 2006; rotation by Dattola et al. 2021; as used in the seed paper,
+Sect. 2.3, 3.2, Table 4). The equations are reconstructed in ``reference/bimpam.md``; every
+uncertain choice is an option of :class:`~rockimpact.macro.parameters.BIMPAMOptions`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConvergenceError, NonFiniteError, ParameterError
+from ..measure.recorders import _UNITS, BLOCK_COLUMNS, Table
+from ..roles import Macroelement
+from . import kernels as K
+from .parameters import G, BIMPAMOptions, BIMPAMParameters, Launch, MacroBlock, parameter_vector
+
+#: The history table: the block recorder's columns (global frame: x horizontal along the
+#: launch, z up; ax, az the soil's action over the mass; V, H the vertical and horizontal
+#: force of the soil on the block; M its torque about the centre, +y), then the
+#: macroelement's own variables: normalised forces xi = V/V_M, h = H/(mu V_M),
+#: m = M/(psi B V_M), the overstress F, the generalized forces in the stratum's frame
+#: (normal V_n, tangential H_t opposing down-slope motion, moment M_f about the footprint),
+#: the penetration u_v, the footprint slip s, the hardening variable lambda and the
+#: footprint radius a.
+COLUMNS = BLOCK_COLUMNS + ("xi", "h", "m", "overstress", "V_n", "H_t", "M_f", "u_v", "slip",
+                           "hardening", "footprint_radius", "sliding")
+UNITS = {**_UNITS, "xi": "-", "h": "-", "m": "-", "overstress": "-", "V_n": "N", "H_t": "N",
+         "M_f": "N m", "u_v": "m", "slip": "m", "hardening": "m", "footprint_radius": "m", "sliding": "-"}
+_END = {K.END_SEPARATION: "separation", K.END_REST: "rest", K.END_TIME_LIMIT: "time_limit"}
+
+
+@dataclass
+class ImpactResult:
+    """One impact: its time history (:data:`COLUMNS`), summary and energy ledger.
+
+    Attributes
+    ----------
+    table : Table
+        One row per step.
+    summary : dict
+        Peaks (a_z_peak_g, a_x_peak_g [g] and their times t_az_peak, t_ax_peak [s]),
+        u_z_max [m], u_x_final [m], contact_duration [s], restitution e_z, e_x (None for a
+        vertical impact) and, in the stratum's frame, e_n, e_t; rot_energy_ratio =
+        E_rot,max / E_kin,in; energy_error (largest ledger residual over E_kin,in); how the
+        impact ended ("separation", "rest" or "time_limit").
+    ledger : dict
+        Energies at the end [J]: e_kin_in, kinetic, rotational, gravity_work,
+        viscoplastic, radiation, slip (Mohr-Coulomb and toppling), elastic (net work
+        stored in the hypoelastic springs).
+    """
+
+    table: Table
+    summary: dict
+    ledger: dict
+    launch: Launch = field(repr=False)
+
+
+def summary_from_vector(s: np.ndarray, launch_vec: np.ndarray, mass: float) -> dict:
+    """The summary dict of one kernel summary vector (``kernels.S_*``)."""
+    v0, theta0, _, slope = launch_vec
+    w_n0, w_t0 = -v0 * math.cos(theta0), v0 * math.sin(theta0)
+    vx0 = w_t0 * math.cos(slope) + w_n0 * math.sin(slope)
+    vz0 = -w_t0 * math.sin(slope) + w_n0 * math.cos(slope)
+
+    def ratio(final, initial):
+        return abs(final / initial) if abs(initial) > 1e-12 * v0 else None
+
+    return {
+        "a_z_peak_g": s[K.S_AZ_PEAK] / G, "t_az_peak": s[K.S_T_AZ],
+        "a_x_peak_g": s[K.S_AX_PEAK] / G, "t_ax_peak": s[K.S_T_AX],
+        "u_z_max": s[K.S_UZ_MAX], "u_x_final": s[K.S_UX_END],
+        "v_x_final": s[K.S_VX_END], "v_z_final": s[K.S_VZ_END], "spin_final": s[K.S_SPIN_END],
+        "e_z": ratio(s[K.S_VZ_END], vz0), "e_x": ratio(s[K.S_VX_END], vx0),
+        "e_n": ratio(s[K.S_VN_END], w_n0), "e_t": ratio(s[K.S_VT_END], w_t0),
+        "rot_energy_ratio": s[K.S_EROT_MAX] / (0.5 * mass * v0 * v0),
+        "contact_duration": s[K.S_T_END], "energy_error": s[K.S_ERR_MAX],
+        "V_peak": s[K.S_V_PEAK], "t_V_peak": s[K.S_T_VPEAK], "u_v_max": s[K.S_UV_MAX],
+        "ended": _END[int(s[K.S_END])], "steps": int(s[K.S_STEPS]),
+        "frozen_direction_updates": int(s[K.S_FROZEN]),
+        "sliding_updates": int(s[K.S_SLIDES]),
+    }
+
+
+def ledger_from_vector(s: np.ndarray) -> dict:
+    return {"e_kin_in": s[K.S_E_IN], "kinetic": s[K.S_E_KIN], "rotational": s[K.S_E_ROT],
+            "gravity_work": s[K.S_W_GRAV], "viscoplastic": s[K.S_W_VP],
+            "radiation": s[K.S_W_RAD], "slip": s[K.S_W_SLIP], "elastic": s[K.S_E_EL]}
+
+
+def check_status(s: np.ndarray, what: str) -> None:
+    """Raise for a failed kernel run, naming the step and the state."""
+    status = int(s[K.S_STATUS])
+    if status == K.OK:
+        return
+    where = (f"at step {int(s[K.S_FAIL_STEP])} (t = {s[K.S_FAIL_T]:.6g} s, "
+             f"u_v = {s[K.S_FAIL_UV]:.6g} m, V = {s[K.S_FAIL_V]:.6g} N, "
+             f"dt = {s[K.S_FAIL_DT]:.3g} s) of {what}")
+    if status == K.NEWTON_FAILED:
+        raise ConvergenceError("the implicit viscoplastic update did not converge even with "
+                               f"64 sub-increments {where}")
+    if status == K.NON_FINITE:
+        raise NonFiniteError(f"BIMPAM produced a non-finite force or energy {where}")
+    raise RuntimeError(f"BIMPAM kernel status {status} {where}")
+
+
+def _backend(name: str):
+    if name == "numba":
+        return K
+    if name == "numpy":
+        from . import reference
+
+        return reference.kernels
+    raise ParameterError(f"backend must be 'numba' or 'numpy', got {name!r}")
+
+
+class BIMPAM(Macroelement):
+    """The macroelement for one block on a stratum.
+
+    Parameters
+    ----------
+    block : MacroBlock
+        The block (default: the seed's sphere, R = 0.45 m, m = 850 kg).
+    parameters : BIMPAMParameters
+        The 18 constitutive parameters (default: Table 4).
+    options : BIMPAMOptions
+        The reconstruction's open choices (default: the spec's).
+    dt : float
+        Largest time step [s] (1e-5); the step also obeys dt <= 0.05 2 pi / omega_max.
+    t_max : float
+        Time limit of an impact [s] (1).
+    backend : str
+        "numba" (compiled) or "numpy" (the same bodies in plain Python; slow, for tests).
+    """
+
+    def __init__(self, block: MacroBlock | None = None, parameters: BIMPAMParameters | None = None,
+                 options: BIMPAMOptions | None = None, dt: float = 1e-5, t_max: float = 1.0,
+                 backend: str = "numba"):
+        self.block = block or MacroBlock()
+        self.parameters = parameters or BIMPAMParameters()
+        self.options = options or BIMPAMOptions()
+        if not (math.isfinite(dt) and 0.0 < dt <= 1e-3):
+            raise ParameterError(f"dt must lie in (0, 1e-3], got {dt:g} [s]")
+        if not (math.isfinite(t_max) and t_max > 0.0):
+            raise ParameterError(f"t_max must be positive, got {t_max:g} [s]")
+        self.dt, self.t_max = float(dt), float(t_max)
+        self._kernels = _backend(backend)
+
+    def _p(self, parameters: BIMPAMParameters | None = None) -> np.ndarray:
+        return parameter_vector(parameters or self.parameters, self.options, self.block.radius)
+
+    def solve(self, launch: Launch) -> ImpactResult:
+        """The impact of the block launched as ``launch``: time history and summary."""
+        p, blk, lau = self._p(), self.block.vector(), launch.vector()
+        ctl = np.array([self.dt, self.t_max])
+        summ = np.zeros(K.N_S)
+        rows = int(min(self.t_max, 0.2) / self.dt) + 2
+        while True:
+            hist = np.zeros((rows, K.N_H))
+            self._kernels.integrate(p, blk, lau, ctl, hist, summ)
+            if int(summ[K.S_STATUS]) != K.HISTORY_FULL:
+                break
+            rows *= 2
+        check_status(summ, f"the impact {launch}")
+        data = hist[: int(summ[K.S_ROWS])]
+        order = [K.H_T, K.H_X, K.H_Z, K.H_VX, K.H_VZ, K.H_AX, K.H_AZ, K.H_ROT, K.H_SPIN, K.H_FZ,
+                 K.H_FX, K.H_TY, K.H_XI, K.H_HN, K.H_MN, K.H_F, K.H_V, K.H_H, K.H_M, K.H_UV,
+                 K.H_S, K.H_LAM, K.H_A, K.H_SL]
+        table = Table.from_array(COLUMNS, data[:, order], UNITS)
+        summary = summary_from_vector(summ, lau, self.block.mass)
+        summary["dt"] = self.dt
+        return ImpactResult(table, summary, ledger_from_vector(summ), launch)
+
+    def solve_many(self, speed, theta0=0.0, spin=0.0, slope=0.0, parameters=None) -> dict:
+        """Summaries of many impacts at once (in parallel), as arrays.
+
+        ``speed`` V0 [m/s], ``theta0`` [rad], ``spin`` [rad/s] and ``slope`` [rad]
+        broadcast against each other; ``parameters`` is None (this model's) or one
+        :class:`BIMPAMParameters` per impact. Returns {summary key: (n,) array} (e_x etc.
+        are NaN where undefined, i.e. for a zero initial component).
+        """
+        v, th, om, sl = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, float))
+                                              for x in (speed, theta0, spin, slope)))
+        n = v.size
+        lau = np.stack([v.ravel(), th.ravel(), om.ravel(), sl.ravel()], axis=1)
+        for i in np.flatnonzero(~(np.isfinite(lau).all(axis=1) & (lau[:, 0] > 0)
+                                  & (np.abs(lau[:, 1]) < math.pi / 2)
+                                  & (lau[:, 3] >= 0) & (lau[:, 3] < math.pi / 2)))[:1]:
+            raise ParameterError(f"impact {i}: speed {lau[i, 0]:g} m/s, theta0 {lau[i, 1]:g} rad, "
+                                 f"slope {lau[i, 3]:g} rad outside V0 > 0, |theta0| < pi/2, "
+                                 "0 <= slope < pi/2")
+        if parameters is None:
+            P = np.tile(self._p(), (n, 1))
+        else:
+            if len(parameters) != n:
+                raise ParameterError(f"{len(parameters)} parameter sets for {n} impacts")
+            P = np.stack([self._p(q) for q in parameters])
+        BLK = np.tile(self.block.vector(), (n, 1))
+        summ = np.zeros((n, K.N_S))
+        self._kernels.integrate_many(P, BLK, lau, np.array([self.dt, self.t_max]), summ)
+        for i in range(n):
+            if int(summ[i, K.S_STATUS]) != K.OK:
+                check_status(summ[i], f"impact {i} of the batch (V0 = {lau[i, 0]:g} m/s, "
+                             f"theta0 = {lau[i, 1]:g} rad)")
+        rows = [summary_from_vector(summ[i], lau[i], self.block.mass) for i in range(n)]
+        out = {k: np.array([np.nan if r[k] is None else r[k] for r in rows])
+               for k in rows[0] if k != "ended"}
+        out["ended"] = np.array([r["ended"] for r in rows])
+        return {k: a.reshape(v.shape) for k, a in out.items()}
