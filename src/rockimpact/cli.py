@@ -3,6 +3,10 @@
     rockimpact demo [--out DIR] [--height H] [--theta DEG] [--json]
     rockimpact stratum --size LX LY LZ --d50 D --cu CU [--mu0 MU] [--fall-height H]
                        [--seed S] [--json] [--out FILE]
+    rockimpact bimpam [--height H | --speed V0] [--theta DEG] [--slope DEG] [--mass M]
+                      [--radius R] [--aspect A] [--spin W] [--set NAME=VALUE ...]
+                      [--option NAME=VALUE ...] [--json] [--out FILE]
+    rockimpact bimpam sweep --heights H ... --thetas DEG ... --out DIR [--me MPa]
     rockimpact bench {throughput,stability} [args...]
 """
 
@@ -69,6 +73,95 @@ def _stratum(args) -> int:
     return 0
 
 
+def _bimpam_model(args):
+    from .errors import ParameterError
+    from .macro import BIMPAM, BIMPAMOptions, BIMPAMParameters, MacroBlock
+
+    def pairs(items, what):
+        out = {}
+        for item in items or []:
+            if "=" not in item:
+                raise ParameterError(f"{what} must read NAME=VALUE, got {item!r}")
+            k, v = item.split("=", 1)
+            out[k.strip()] = v.strip()
+        return out
+
+    table = BIMPAMParameters().as_table()
+    values = pairs(args.set, "--set")
+    unknown = set(values) - set(table)
+    if unknown:
+        raise ParameterError(f"unknown BIMPAM parameter(s) {sorted(unknown)}; known: {sorted(table)}")
+    params = BIMPAMParameters.from_table(**{**table, **{k: float(v) for k, v in values.items()}})
+    opts = pairs(args.option, "--option")
+    defaults = BIMPAMOptions()
+    typed = {k: (type(getattr(defaults, k))(v) if hasattr(defaults, k) else v)
+             for k, v in opts.items()}
+    unknown = set(typed) - set(vars(defaults))
+    if unknown:
+        raise ParameterError(f"unknown BIMPAM option(s) {sorted(unknown)}")
+    block = MacroBlock(radius=args.radius, mass=args.mass, aspect_ratio=args.aspect)
+    return BIMPAM(block, params, BIMPAMOptions(**typed), dt=args.dt)
+
+
+def _bimpam(args) -> int:
+    if getattr(args, "action", None) == "sweep":
+        return _bimpam_sweep(args)
+    from .errors import ParameterError
+    from .macro import Launch
+
+    if (args.height is None) == (args.speed is None):
+        if args.speed is None:
+            args.height = 4.9
+        else:
+            raise ParameterError("give one of --height [m] and --speed [m/s]")
+    for name in ("theta", "slope"):
+        value = getattr(args, name)
+        if not 0.0 <= value < 90.0:
+            raise ParameterError(f"--{name} must lie in [0, 90) deg, got {value:g} [deg]")
+    model = _bimpam_model(args)
+    launch = Launch(theta0=math.radians(args.theta), height=args.height, speed=args.speed,
+                    spin=args.spin, slope=math.radians(args.slope))
+    result = model.solve(launch)
+    s = result.summary
+    keys = ("a_z_peak_g", "a_x_peak_g", "t_az_peak", "t_ax_peak", "u_z_max", "u_x_final", "e_z",
+            "e_x", "rot_energy_ratio", "contact_duration", "energy_error")
+    out = {k: (None if s[k] is None else float(s[k])) for k in keys}
+    out.update({"ended": s["ended"], "v0": launch.v0})
+    if args.out:
+        from .io import write_results
+
+        scene = {"launch": vars(launch), "block": vars(model.block),
+                 "parameters": model.parameters.as_table(), "options": vars(model.options),
+                 "dt": model.dt}
+        write_results(args.out, {"block": result.table}, scene, summary={
+            k: v for k, v in s.items() if v is not None})
+        out["results"] = str(args.out)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"BIMPAM: R = {model.block.radius} m, m = {model.block.mass} kg, V0 = "
+              f"{launch.v0:.3f} m/s at theta0 = {args.theta:g} deg, slope {args.slope:g} deg")
+        for k, v in out.items():
+            print(f"  {k:>17}: {v}")
+    return 0
+
+
+def _bimpam_sweep(args) -> int:
+    import time
+
+    from .macro import sweep
+
+    model = _bimpam_model(args)
+    start = time.perf_counter()
+    rows = sweep.run(model, args.heights, [math.radians(t) for t in args.thetas])
+    out = Path(args.out)
+    csv_path = sweep.write_csv(rows, out / "bimpam_sweep.csv")
+    figs = sweep.figures(model, rows, out, plate_modulus=args.me * 1e6)
+    print(json.dumps({"csv": str(csv_path), "figures": [str(f) for f in figs],
+                      "impacts": len(rows), "seconds": time.perf_counter() - start}))
+    return 0
+
+
 def _bench(args) -> int:
     import runpy
 
@@ -106,6 +199,37 @@ def main(argv=None) -> int:
     st.add_argument("--json", action="store_true")
     st.add_argument("--out", default=None, help="also write the packing (HDF5)")
     st.set_defaults(func=_stratum)
+    bp = sub.add_parser("bimpam", help="solve an impact with the BIMPAM macroelement")
+
+    def model_args(parser):
+        parser.add_argument("--mass", type=float, default=850.0, help="block mass [kg]")
+        parser.add_argument("--radius", type=float, default=0.45, help="block radius [m]")
+        parser.add_argument("--aspect", type=float, default=1.0, help="ellipse A/C [-]")
+        parser.add_argument("--dt", type=float, default=4e-5, help="largest time step [s]")
+        parser.add_argument("--set", action="append", metavar="NAME=VALUE",
+                            help="a Table-4 parameter in Table-4 units (kN/m3, deg, %%)")
+        parser.add_argument("--option", action="append", metavar="NAME=VALUE",
+                            help="an open choice of the reconstruction (docs: bimpam)")
+
+    model_args(bp)
+    bp.add_argument("--height", type=float, default=None, help="fall height H [m] (4.9)")
+    bp.add_argument("--speed", type=float, default=None, help="impact speed V0 [m/s]")
+    bp.add_argument("--theta", type=float, default=0.0, help="inclination from the normal [deg]")
+    bp.add_argument("--slope", type=float, default=0.0, help="stratum inclination [deg]")
+    bp.add_argument("--spin", type=float, default=0.0, help="initial spin [rad/s]")
+    bp.add_argument("--json", action="store_true", help="print the summary as JSON")
+    bp.add_argument("--out", default=None, help="also write the history (HDF5)")
+    bp.set_defaults(func=_bimpam)
+    bsub = bp.add_subparsers(dest="action")
+    sw = bsub.add_parser("sweep", help="sweep heights and inclinations; CSV and figures")
+    model_args(sw)
+    sw.add_argument("--heights", type=float, nargs="+", default=[4.9, 10.0, 20.0, 38.6],
+                    help="fall heights [m]")
+    sw.add_argument("--thetas", type=float, nargs="+", default=[0.0, 20.0, 40.0, 60.0],
+                    help="inclinations from the normal [deg]")
+    sw.add_argument("--me", type=float, default=15.0, help="plate-load modulus of the "
+                    "Labiouse correlation [MPa]")
+    sw.add_argument("--out", required=True, help="output folder")
     b = sub.add_parser("bench", help="run a benchmark of benchmarks/")
     b.add_argument("which", choices=["throughput", "stability"])
     b.add_argument("rest", nargs=argparse.REMAINDER)

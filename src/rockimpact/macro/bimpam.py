@@ -128,7 +128,8 @@ class BIMPAM(Macroelement):
     options : BIMPAMOptions
         The reconstruction's open choices (default: the spec's).
     dt : float
-        Largest time step [s] (1e-5); the step also obeys dt <= 0.05 2 pi / omega_max.
+        Largest time step [s] (4e-5: peaks within 0.1 %, e_z within 3 % of the converged
+        values; see docs/bimpam.rst); the step also obeys dt <= 0.05 2 pi / omega_max.
     t_max : float
         Time limit of an impact [s] (1).
     backend : str
@@ -136,7 +137,7 @@ class BIMPAM(Macroelement):
     """
 
     def __init__(self, block: MacroBlock | None = None, parameters: BIMPAMParameters | None = None,
-                 options: BIMPAMOptions | None = None, dt: float = 1e-5, t_max: float = 1.0,
+                 options: BIMPAMOptions | None = None, dt: float = 4e-5, t_max: float = 1.0,
                  backend: str = "numba"):
         self.block = block or MacroBlock()
         self.parameters = parameters or BIMPAMParameters()

@@ -45,8 +45,8 @@ else:
  P_ALPHA_VT, P_ALPHA_VR, P_GAMMA_V, P_CV, P_D1, P_D2, P_NQ_SQ, P_NG_SG, P_DQ, P_PA, P_K0,
  P_BMIN, P_PMIN, P_G, P_RHOC_MIN, P_UNLOAD, P_TOL, P_DT_SAFETY, P_REST_SPEED, P_REST_TIME,
  P_NUCLEUS, P_LENGTH, P_CONFINE, P_HARDEN, P_POTENTIAL, P_SLIDING, P_DASHPOT, P_FOOTPRINT,
- P_LEVER, P_SLIDE_TEST, P_DIRECTION) = range(42)
-N_P = 42
+ P_LEVER, P_SLIDE_TEST, P_DIRECTION, P_TIP) = range(43)
+N_P = 43
 
 # ---- history columns ------------------------------------------------------------------
 (H_T, H_X, H_Z, H_VX, H_VZ, H_AX, H_AZ, H_ROT, H_SPIN, H_FZ, H_FX, H_TY, H_XI, H_HN, H_MN,
@@ -156,20 +156,24 @@ def overstress(V, H, M, vm, width, rho_c, sliding, p):
     m = M / (p[P_PSI] * width * vm)
     beta = p[P_BETA]
     r = math.sqrt(h * h + m * m) / xi
-    if r >= 1.0:
-        F = F_BIG
-        f_xi = -2.0 * xi * r * r
-    elif r == 0.0:
+    if r == 0.0:
         return xi / rho_c - 1.0, 1.0, 0.0, 0.0
+    # tip rounding r_e = sqrt(r^2 + r0^2) - r0 (option; r0 = 0 is the family itself)
+    root = math.sqrt(r * r + p[P_TIP] * p[P_TIP])
+    r_e = root - p[P_TIP]
+    if r_e >= 1.0:
+        F = F_BIG
+        f_xi = -2.0 * xi * r_e * r * r / root
     else:
-        t = r ** (1.0 / beta)
+        t = r_e ** (1.0 / beta)
         rho = xi / (1.0 - t)
         F = rho / rho_c - 1.0
-        f_xi = -2.0 * xi * r * r + 2.0 * beta * xi * xi * t ** (2.0 * beta - 1.0) / rho
+        f_xi = (-2.0 * xi * r_e * r * r / root
+                + 2.0 * beta * xi * xi * t ** (2.0 * beta - 1.0) / rho)
     if p[P_POTENTIAL] == 1.0 and f_xi < 0.0:  # no plastic heave
         f_xi = 0.0
-    f_h = 2.0 * h / p[P_MU]
-    f_m = 2.0 * m / p[P_PSI]
+    f_h = 2.0 * r_e / root * h / p[P_MU]
+    f_m = 2.0 * r_e / root * m / p[P_PSI]
     norm = math.sqrt(f_xi * f_xi + f_h * f_h + f_m * f_m)
     if norm == 0.0:
         return F, 1.0, 0.0, 0.0
@@ -472,8 +476,14 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, u_v, a, width, radiu
     c[C_WRAD] += rad
     c[C_EEL] += 0.5 * ((Vs_old + c[C_VS]) * de1 + (Hs_old + c[C_HS]) * de2
                        + (Ms_old + c[C_MS]) * de3)
-    c[C_WVP] += 0.5 * ((V_old + V) * dvp1 + (H_old + H) * dvp2 + (M_old + M) * dvp3)
-    c[C_WSLIP] += 0.5 * ((H_old + H) * slip + (M_old + M) * topple)
+    # the slider carries Q in series, the springs' Q_s in parallel
+    if parallel:
+        V_old, H_old, M_old = Vs_old, Hs_old, Ms_old
+        Vsl, Hsl, Msl = c[C_VS], c[C_HS], c[C_MS]
+    else:
+        Vsl, Hsl, Msl = V, H, M
+    c[C_WVP] += 0.5 * ((V_old + Vsl) * dvp1 + (H_old + Hsl) * dvp2 + (M_old + Msl) * dvp3)
+    c[C_WSLIP] += 0.5 * ((H_old + Hsl) * slip + (M_old + Msl) * topple)
     c[C_V], c[C_H], c[C_M] = V, H, M
     c[C_XI], c[C_HN], c[C_MN] = V / vm, H / (p[P_MU] * vm), M / (p[P_PSI] * width * vm)
     c[C_F] = Fs

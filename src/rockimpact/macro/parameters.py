@@ -140,6 +140,10 @@ class BIMPAMOptions:
         One of :data:`CHOICES` each.
     unloading_stiffness : float
         Ratio of unloading to loading normal stiffness [-] (§6 item 12; 1 = same law).
+    tip_rounding : float
+        r0 of the rounded tip r_e = sqrt(r^2 + r0^2) - r0 of the yield family, r = sqrt(h^2 +
+        m^2)/xi [-] (0.01; 0 is the Nova-Montrasio family itself, whose corner at h = m = 0
+        makes the implicit update fall back to frozen directions near the tip).
     p_a : float
         Reference pressure of Janbu's law [Pa] (100 kPa).
     K0 : float
@@ -174,6 +178,7 @@ class BIMPAMOptions:
     footprint: str = "geometric"
     lever: str = "centre"
     unloading_stiffness: float = 1.0
+    tip_rounding: float = 0.01
     p_a: float = 100e3
     K0: float = 0.9
     p_ref: float = 400e3
@@ -191,8 +196,9 @@ class BIMPAMOptions:
             if value not in allowed:
                 raise ParameterError(f"option {name} must be one of {allowed}, got {value!r}")
         for f in fields(self):
-            if f.name not in CHOICES:
+            if f.name not in CHOICES and f.name != "tip_rounding":
                 check_positive(f.name, getattr(self, f.name), "-")
+        check_range("tip_rounding", self.tip_rounding, 0.0, 0.5, "-")
         check_range("rho_c_min", self.rho_c_min, 0.0, 1.0, "-", closed=False)
         check_range("dt_safety", self.dt_safety, 0.0, 0.5, "-")
 
@@ -232,6 +238,7 @@ def parameter_vector(params: BIMPAMParameters, options: BIMPAMOptions, radius: f
     p[K.P_PMIN], p[K.P_G], p[K.P_RHOC_MIN] = options.p_min, g, options.rho_c_min
     p[K.P_UNLOAD], p[K.P_TOL] = options.unloading_stiffness, options.newton_tolerance
     p[K.P_DT_SAFETY] = options.dt_safety
+    p[K.P_TIP] = options.tip_rounding
     p[K.P_REST_SPEED], p[K.P_REST_TIME] = options.rest_speed, options.rest_time
     for name, slot in _OPTION_SLOTS.items():
         p[slot] = float(CHOICES[name].index(getattr(options, name)))

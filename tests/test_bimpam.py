@@ -1,0 +1,195 @@
+"""BIMPAM: energy ledger, time-step convergence, contact end, the seed paper's trends,
+input errors, batch / impact-law / calibration APIs, and the two backends."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from rockimpact.errors import ConvergenceError, ParameterError
+from rockimpact.macro import (BIMPAM, BIMPAMOptions, BIMPAMParameters, Launch, MacroBlock,
+                              calibrate, impact_law)
+
+THETAS = (0.0, 20.0, 40.0, 60.0)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return BIMPAM()
+
+
+@pytest.fixture(scope="module")
+def inclined(model):
+    """theta0 = 0...60 deg at H = 4.9 m (the seed's inclined campaign)."""
+    return [model.solve(Launch(height=4.9, theta0=math.radians(t))).summary for t in THETAS]
+
+
+def test_backends_run_the_same_bodies():
+    launch = Launch(height=4.9, theta0=math.radians(30))
+    fast = BIMPAM(dt=1e-4).solve(launch)
+    plain = BIMPAM(dt=1e-4, backend="numpy").solve(launch)
+    for col in ("az", "ax", "z", "spin", "xi", "overstress"):
+        np.testing.assert_allclose(plain.table[col], fast.table[col], rtol=1e-9, atol=1e-9)
+    assert plain.summary["ended"] == fast.summary["ended"] == "separation"
+
+
+@pytest.mark.parametrize("height", [4.9, 38.6])
+def test_energy_ledger_closes(model, height):
+    for theta in THETAS:
+        r = model.solve(Launch(height=height, theta0=math.radians(theta)))
+        assert r.summary["energy_error"] < 1e-3, (height, theta, r.summary["energy_error"])
+        led = r.ledger
+        balance = (led["e_kin_in"] + led["gravity_work"] - led["kinetic"] - led["rotational"]
+                   - led["viscoplastic"] - led["radiation"] - led["slip"] - led["elastic"])
+        assert abs(balance) < 1e-3 * led["e_kin_in"]
+        assert led["viscoplastic"] > 0.0 and led["radiation"] > 0.0
+        if theta == 0.0:  # a vertical impact: the slider takes most of the energy
+            assert led["viscoplastic"] > 0.8 * led["e_kin_in"]
+
+
+def test_halving_the_step_changes_peaks_below_half_a_percent():
+    for theta in (0.0, 40.0):
+        launch = Launch(height=4.9, theta0=math.radians(theta))
+        coarse = BIMPAM().solve(launch).summary
+        fine = BIMPAM(dt=BIMPAM().dt / 2).solve(launch).summary
+        for key in ("a_z_peak_g", "a_x_peak_g", "u_z_max"):
+            if coarse[key] > 0:
+                assert abs(coarse[key] / fine[key] - 1) < 5e-3, (theta, key)
+
+
+def test_separation_and_rest(model):
+    fast = model.solve(Launch(height=4.9)).summary
+    assert fast["ended"] == "separation" and 0 < fast["e_z"] < 0.3
+    slow = model.solve(Launch(speed=0.2)).summary
+    assert slow["ended"] == "rest" and slow["e_z"] == 0.0
+    table = model.solve(Launch(speed=0.2)).table
+    # at rest the soil carries the weight
+    assert table["V"][-1] == pytest.approx(model.block.mass * 9.81, rel=0.05)  # slow creep
+
+
+def test_vertical_impact_stays_vertical(model):
+    r = model.solve(Launch(height=4.9))
+    assert np.all(r.table["H"] == 0) and np.all(r.table["x"] == 0)
+    assert r.summary["e_x"] is None and r.summary["rot_energy_ratio"] == 0.0
+
+
+def test_the_papers_statements_over_inclination(inclined):
+    az = [s["a_z_peak_g"] for s in inclined]
+    assert all(b < a for a, b in zip(az, az[1:])), az       # a_z,peak falls with theta0
+    assert all(s["rot_energy_ratio"] < 0.05 for s in inclined[1:])  # sphere: little spin
+    ex = [s["e_x"] for s in inclined[1:]]
+    assert max(ex) - min(ex) < 0.15, ex                      # e_x nearly independent of theta0
+    assert all(s["e_z"] < 0.5 * s["e_x"] for s in inclined[1:])  # v_z cut far more than v_x
+    tax = [s["t_ax_peak"] for s in inclined[1:]]
+    assert all(b > a for a, b in zip(tax, tax[1:]))           # a_x peaks later with theta0
+
+
+def test_peaks_grow_with_fall_height(model):
+    heights = [4.9, 10.0, 20.0, 38.6]
+    out = model.solve_many(np.sqrt(2 * 9.81 * np.array(heights)))
+    assert np.all(np.diff(out["a_z_peak_g"]) > 0) and np.all(np.diff(out["u_z_max"]) > 0)
+    # Hertz-family scaling (validation.md V11): a ~ H^0.6, u ~ H^0.4 within about 15 %
+    slope_a = np.polyfit(np.log(heights), np.log(out["a_z_peak_g"]), 1)[0]
+    slope_u = np.polyfit(np.log(heights), np.log(out["u_z_max"]), 1)[0]
+    assert 0.5 < slope_a < 0.7 and 0.3 < slope_u < 0.5
+
+
+def test_batch_matches_single(model):
+    thetas = np.radians([0.0, 25.0, 50.0])
+    out = model.solve_many(9.8, thetas)
+    for k, th in enumerate(thetas):
+        s = model.solve(Launch(speed=9.8, theta0=th)).summary
+        assert out["a_z_peak_g"][k] == pytest.approx(s["a_z_peak_g"], rel=1e-12)
+        assert out["u_z_max"][k] == pytest.approx(s["u_z_max"], rel=1e-12)
+
+
+def test_impact_law_is_mirror_symmetric_and_checks_direction(model):
+    v = np.array([[3.0, -9.0], [-3.0, -9.0]])
+    res = impact_law(v, model=model)
+    np.testing.assert_allclose(res.velocity_out[0], res.velocity_out[1] * [-1, 1])
+    assert res.spin_out[0] == pytest.approx(-res.spin_out[1])
+    single = impact_law((0.0, -9.8), model=model)
+    direct = model.solve(Launch(speed=9.8)).summary
+    assert single.velocity_out[1] == pytest.approx(direct["v_z_final"])
+    assert single.peak_force == pytest.approx(direct["V_peak"])
+    with pytest.raises(ParameterError, match="into the stratum"):
+        impact_law((1.0, 2.0), model=model)
+
+
+def test_calibration_recovers_a_known_history():
+    launch = Launch(height=4.9)
+    truth = BIMPAM(parameters=BIMPAMParameters(gamma_v=12.0, c_v=3.0))
+    table = truth.solve(launch).table
+    t = np.linspace(0, table["t"][-1], 120)
+    az = np.interp(t, table["t"], table["az"])
+    start = BIMPAM()
+    before = np.sqrt(np.mean((np.interp(t, *[start.solve(launch).table[c] for c in ("t", "az")])
+                              - az) ** 2))
+    fit = calibrate(t, az, launch, model=start, fit=("gamma_v", "c_v"))
+    assert fit.relative_error < 0.01 and fit.rms_az < 0.2 * before
+    assert fit.parameters.gamma_v == pytest.approx(12.0, rel=0.1)
+
+
+@pytest.mark.parametrize("bad, match", [
+    (lambda: Launch(height=4.9, theta0=math.radians(90)), "theta0"),
+    (lambda: Launch(height=-1.0), "fall height"),
+    (lambda: Launch(), "exactly one"),
+    (lambda: MacroBlock(mass=0.0), "mass"),
+    (lambda: MacroBlock(radius=-0.45), "radius"),
+    (lambda: BIMPAMParameters(nu=0.6), "nu"),
+    (lambda: BIMPAMParameters(gamma_v=0.0), "gamma_v"),
+    (lambda: BIMPAMOptions(nucleus="G3"), "nucleus"),
+    (lambda: BIMPAM(dt=-1.0), "dt"),
+])
+def test_bad_input_names_the_parameter(bad, match):
+    with pytest.raises(ParameterError, match=match):
+        bad()
+
+
+def test_newton_failure_is_reported_not_returned():
+    hopeless = BIMPAM(options=BIMPAMOptions(newton_tolerance=1e-300))
+    with pytest.raises(ConvergenceError, match=r"step \d+ \(t = "):
+        hopeless.solve(Launch(height=4.9, theta0=math.radians(30)))
+
+
+@pytest.mark.parametrize("option, value", [
+    ("nucleus", "G2"), ("length", "footprint"), ("confinement", "geostatic"),
+    ("capacity_angle", "critical"), ("hardening", "ploughing"), ("potential", "no_dilatancy"),
+    ("sliding", "strict"), ("slide_test", "trial"), ("dashpot", "parallel"),
+    ("footprint", "hertz"), ("lever", "cap_centroid"), ("direction", "explicit")])
+def test_every_open_choice_runs_and_closes_its_ledger(option, value):
+    m = BIMPAM(options=BIMPAMOptions(**{option: value}))
+    s = m.solve(Launch(height=4.9, theta0=math.radians(30))).summary
+    assert s["a_z_peak_g"] > 1 and s["energy_error"] < 5e-3, (option, s["energy_error"])
+
+
+def test_elliptical_block_rotates_more_than_a_sphere():
+    launch = Launch(height=4.9, theta0=math.radians(30))
+    sphere = BIMPAM().solve(launch).summary
+    flat = BIMPAM(MacroBlock(aspect_ratio=1.5, orientation=0.3)).solve(launch).summary
+    assert flat["rot_energy_ratio"] > sphere["rot_energy_ratio"]
+    assert flat["energy_error"] < 1e-3
+
+
+def test_cli_prints_the_summary(capsys):
+    from rockimpact.cli import main
+
+    assert main(["bimpam", "--height", "4.9", "--theta", "20", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("a_z_peak_g", "a_x_peak_g", "t_az_peak", "t_ax_peak", "u_z_max", "u_x_final",
+                "e_z", "e_x", "rot_energy_ratio", "contact_duration", "energy_error"):
+        assert key in out
+    assert main(["bimpam", "--theta", "90"]) == 2
+
+
+def test_cli_sweep_writes_csv_and_figures(tmp_path, capsys):
+    from rockimpact.cli import main
+
+    assert main(["bimpam", "sweep", "--heights", "4.9", "20", "--thetas", "0", "30",
+                 "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["figures"]) == 5 and all((tmp_path / p.split("/")[-1]).exists()
+                                             for p in out["figures"])
+    lines = (tmp_path / "bimpam_sweep.csv").read_text().splitlines()
+    assert len(lines) == 5
