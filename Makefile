@@ -32,6 +32,7 @@ docs: $(VENV)/.docs
 bench: $(STAMP)
 	$(PY) benchmarks/dem_throughput.py --json
 	$(PY) benchmarks/dem_stability.py --json
+	$(PY) benchmarks/bimpam.py --json
 
 clean:
 	rm -rf $(VENV) docs/_build docs/auto_examples results

@@ -193,3 +193,12 @@ def test_cli_sweep_writes_csv_and_figures(tmp_path, capsys):
                                              for p in out["figures"])
     lines = (tmp_path / "bimpam_sweep.csv").read_text().splitlines()
     assert len(lines) == 5
+
+
+def test_a_run_whose_ledger_does_not_close_is_flagged():
+    from rockimpact.macro.bimpam import LedgerWarning
+
+    unstable = BIMPAM(options=BIMPAMOptions(nucleus="G2", confinement="geostatic",
+                                            hardening="ploughing"))
+    with pytest.warns(LedgerWarning, match="reduce dt"):
+        unstable.solve_many(9.805, math.radians(60))

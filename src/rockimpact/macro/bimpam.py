@@ -7,6 +7,7 @@ uncertain choice is an option of :class:`~rockimpact.macro.parameters.BIMPAMOpti
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,6 +30,25 @@ COLUMNS = BLOCK_COLUMNS + ("xi", "h", "m", "overstress", "V_n", "H_t", "M_f", "u
                            "hardening", "footprint_radius", "sliding")
 UNITS = {**_UNITS, "xi": "-", "h": "-", "m": "-", "overstress": "-", "V_n": "N", "H_t": "N",
          "M_f": "N m", "u_v": "m", "slip": "m", "hardening": "m", "footprint_radius": "m", "sliding": "-"}
+#: Ledger residual [-] above which a run is flagged as untrustworthy (LedgerWarning).
+LEDGER_TOLERANCE = 1e-2
+
+
+class LedgerWarning(RuntimeWarning):
+    """The energy ledger of an impact does not close: the run is not to be trusted."""
+
+
+def warn_ledger(errors, what: str) -> None:
+    """Warn when any ledger residual exceeds :data:`LEDGER_TOLERANCE`."""
+    errors = np.atleast_1d(errors)
+    bad = np.flatnonzero(~(errors <= LEDGER_TOLERANCE))
+    if bad.size:
+        warnings.warn(f"{bad.size} impact(s) of {what} leave an energy-ledger residual up to "
+                      f"{np.nanmax(errors[bad]):.2g} of E_kin,in (first: #{bad[0]}); the "
+                      "integration is not converged for these options: reduce dt",
+                      LedgerWarning, stacklevel=3)
+
+
 _END = {K.END_SEPARATION: "separation", K.END_REST: "rest", K.END_TIME_LIMIT: "time_limit"}
 
 
@@ -172,6 +192,7 @@ class BIMPAM(Macroelement):
         table = Table.from_array(COLUMNS, data[:, order], UNITS)
         summary = summary_from_vector(summ, lau, self.block.mass)
         summary["dt"] = self.dt
+        warn_ledger(summary["energy_error"], f"the launch {launch}")
         return ImpactResult(table, summary, ledger_from_vector(summ), launch)
 
     def solve_many(self, speed, theta0=0.0, spin=0.0, slope=0.0, parameters=None) -> dict:
@@ -209,4 +230,5 @@ class BIMPAM(Macroelement):
         out = {k: np.array([np.nan if r[k] is None else r[k] for r in rows])
                for k in rows[0] if k != "ended"}
         out["ended"] = np.array([r["ended"] for r in rows])
+        warn_ledger(out["energy_error"], "the batch")
         return {k: a.reshape(v.shape) for k, a in out.items()}

@@ -27,7 +27,7 @@ class CalibrationResult:
     rms_az : float
         Root-mean-square misfit of a_z [m/s2] over the target times.
     relative_error : float
-        rms_az over the target's peak |a_z| [-].
+        rms_az over the target's largest absolute a_z [-].
     rms_uz : float or None
         Misfit of u_z [m] when a target u_z was given.
     success : bool

@@ -280,7 +280,7 @@ def return_map(F_tr, nv, ns, nr, F0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c
 @kernel
 def residual4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, scale, p):
     """Backward-Euler Perzyna residual in (Q, F) (spec §4 step 4; k = dt K_eff), scaled:
-    (Q - Q_tr + k g(F) n(Q)) / |Q_tr| (M over B) and F(Q) - F."""
+    (Q - Q_tr + k g(F) n(Q)) over the norm of Q_tr (M over B) and F(Q) - F."""
     F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
     g = plastic_speed(max(Fs, 0.0), width, radius, p)
     return ((V - Vtr + k1 * g * nv) / scale, (H - Htr + k2 * g * ns) / scale,

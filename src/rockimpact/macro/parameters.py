@@ -157,7 +157,7 @@ class BIMPAMOptions:
     rho_c_min : float
         Floor of the hardening variable rho_c [-] (1e-3; rho_c = 0 at first contact).
     newton_tolerance : float
-        Newton tolerance relative to |Q_trial| [-] (1e-9).
+        Newton tolerance relative to the norm of the trial force [-] (1e-9).
     dt_safety : float
         Fraction of the shortest period allowed as step [-] (0.05).
     rest_speed, rest_time : float
