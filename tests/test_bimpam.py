@@ -202,3 +202,30 @@ def test_a_run_whose_ledger_does_not_close_is_flagged():
                                             hardening="ploughing"))
     with pytest.warns(LedgerWarning, match="reduce dt"):
         unstable.solve_many(9.805, math.radians(60))
+
+
+def test_impact_on_a_slope(model):
+    slope = math.radians(20)
+    r = model.solve(Launch(height=4.9, slope=slope))     # velocity along the normal
+    s = r.summary
+    assert s["energy_error"] < 1e-3 and s["ended"] == "separation"
+    x, z = r.table["x"][-1], r.table["z"][-1]
+    assert x * math.cos(slope) - z * math.sin(slope) > 0.0   # gravity pulls it down-slope
+    assert s["e_n"] is not None and s["e_t"] is None     # no tangential speed at launch
+    # the same impact through the impact law: arriving along -n
+    v = -Launch(height=4.9).v0 * np.array([math.sin(slope), math.cos(slope)])
+    law = impact_law(v, slope=slope, model=model)
+    assert law.velocity_out == pytest.approx([s["v_x_final"], s["v_z_final"]], rel=1e-9)
+    with pytest.raises(ParameterError, match="down-slope"):
+        impact_law((-6.0, -9.0), slope=slope, model=model)
+    with pytest.raises(ParameterError, match="up-slope"):
+        model.solve_many(9.8, -0.3, slope=slope)
+
+
+def test_unloading_stiffness_leaves_the_loading_branch_alone():
+    launch = Launch(height=4.9)
+    base = BIMPAM().solve(launch)
+    stiff = BIMPAM(options=BIMPAMOptions(unloading_stiffness=3.0)).solve(launch)
+    k = int(np.argmax(base.table["az"]))     # loading up to the peak is identical
+    np.testing.assert_allclose(stiff.table["az"][:k], base.table["az"][:k], rtol=1e-12)
+    assert stiff.summary["e_z"] < base.summary["e_z"]  # a stiffer unloading returns less

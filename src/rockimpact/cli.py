@@ -201,14 +201,19 @@ def main(argv=None) -> int:
     st.set_defaults(func=_stratum)
     bp = sub.add_parser("bimpam", help="solve an impact with the BIMPAM macroelement")
 
-    def model_args(parser):
-        parser.add_argument("--mass", type=float, default=850.0, help="block mass [kg]")
-        parser.add_argument("--radius", type=float, default=0.45, help="block radius [m]")
-        parser.add_argument("--aspect", type=float, default=1.0, help="ellipse A/C [-]")
-        parser.add_argument("--dt", type=float, default=4e-5, help="largest time step [s]")
-        parser.add_argument("--set", action="append", metavar="NAME=VALUE",
+    def model_args(parser, inherit=False):
+        # after "sweep" the same flags must not reset what was given before it
+        def default(value):
+            return argparse.SUPPRESS if inherit else value
+
+        parser.add_argument("--mass", type=float, default=default(850.0), help="block mass [kg]")
+        parser.add_argument("--radius", type=float, default=default(0.45), help="block radius [m]")
+        parser.add_argument("--aspect", type=float, default=default(1.0), help="ellipse A/C [-]")
+        parser.add_argument("--dt", type=float, default=default(4e-5), help="largest time step [s]")
+        parser.add_argument("--set", action="append", default=default(None), metavar="NAME=VALUE",
                             help="a Table-4 parameter in Table-4 units (kN/m3, deg, %%)")
-        parser.add_argument("--option", action="append", metavar="NAME=VALUE",
+        parser.add_argument("--option", action="append", default=default(None),
+                            metavar="NAME=VALUE",
                             help="an open choice of the reconstruction (docs: bimpam)")
 
     model_args(bp)
@@ -222,7 +227,7 @@ def main(argv=None) -> int:
     bp.set_defaults(func=_bimpam)
     bsub = bp.add_subparsers(dest="action")
     sw = bsub.add_parser("sweep", help="sweep heights and inclinations; CSV and figures")
-    model_args(sw)
+    model_args(sw, inherit=True)
     sw.add_argument("--heights", type=float, nargs="+", default=[4.9, 10.0, 20.0, 38.6],
                     help="fall heights [m]")
     sw.add_argument("--thetas", type=float, nargs="+", default=[0.0, 20.0, 40.0, 60.0],

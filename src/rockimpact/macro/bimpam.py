@@ -64,10 +64,12 @@ class ImpactResult:
         Peaks (a_z_peak_g, a_x_peak_g [g] and their times t_az_peak, t_ax_peak [s]),
         u_z_max [m], u_x_final [m], contact_duration [s], restitution e_z, e_x (None for a
         vertical impact) and, in the stratum's frame, e_n, e_t; rot_energy_ratio =
-        E_rot,max / E_kin,in; energy_error (largest ledger residual over E_kin,in); how the
-        impact ended ("separation", "rest" or "time_limit").
+        E_rot,max / (m V0^2 / 2); energy_error (largest ledger residual over the energy at
+        launch, m V0^2 / 2 + J omega0^2 / 2); how the impact ended ("separation", "rest" or
+        "time_limit").
     ledger : dict
-        Energies at the end [J]: e_kin_in, kinetic, rotational, gravity_work,
+        Energies at the end [J]: e_kin_in (the launch's, spin included), kinetic, rotational,
+        gravity_work,
         viscoplastic, radiation, slip (Mohr-Coulomb and toppling), elastic (net work
         stored in the hypoelastic springs).
     """
@@ -209,10 +211,11 @@ class BIMPAM(Macroelement):
         lau = np.stack([v.ravel(), th.ravel(), om.ravel(), sl.ravel()], axis=1)
         for i in np.flatnonzero(~(np.isfinite(lau).all(axis=1) & (lau[:, 0] > 0)
                                   & (np.abs(lau[:, 1]) < math.pi / 2)
+                                  & ((lau[:, 1] >= 0) | (lau[:, 3] == 0))
                                   & (lau[:, 3] >= 0) & (lau[:, 3] < math.pi / 2)))[:1]:
             raise ParameterError(f"impact {i}: speed {lau[i, 0]:g} m/s, theta0 {lau[i, 1]:g} rad, "
                                  f"slope {lau[i, 3]:g} rad outside V0 > 0, |theta0| < pi/2, "
-                                 "0 <= slope < pi/2")
+                                 "0 <= slope < pi/2 (theta0 < 0, up-slope, only on a level stratum)")
         if parameters is None:
             P = np.tile(self._p(), (n, 1))
         else:

@@ -56,6 +56,7 @@ def impact_law(velocity_in, spin_in=0.0, slope: float = 0.0,
     ca, sa = math.cos(slope), math.sin(slope)
     w_n = v[:, 0] * sa + v[:, 1] * ca          # along the outward normal
     w_t = v[:, 0] * ca - v[:, 1] * sa          # down-slope
+    w_t[np.abs(w_t) < 1e-12 * np.hypot(w_n, w_t)] = 0.0  # rounding of a normal impact
     if (w_n >= 0).any():
         i = int(np.flatnonzero(w_n >= 0)[0])
         raise ParameterError(f"impact {i}: the block must move into the stratum, got a normal "

@@ -389,7 +389,7 @@ def plastic_return(F_tr, V0, H0, M0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c
 
 
 @kernel
-def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, u_v, a, width, radius, frozen,
+def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, r0, u_v, a, width, radius, frozen,
                 may_slide, J, p):
     """One constitutive increment (spec §4 steps 3-6) of the state ``c`` for the increment
     (du, ds, dth) over dt. Returns (status, separated)."""
@@ -411,7 +411,7 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, u_v, a, width, radiu
     # hardening (spec §2.7): exponential rho_c or "ploughing" embedment
     if p[P_HARDEN] == 0.0:
         vm = capacity(a, u_v, p)
-        rho_c = max(1.0 - math.exp(-kn * c[C_LAM] / vm), p[P_RHOC_MIN])
+        rho_c = max(1.0 - math.exp(-r0 * c[C_LAM] / vm), p[P_RHOC_MIN])
     else:
         depth = u_v + p[P_ALPHA_VT] * abs(c[C_SVP]) + p[P_ALPHA_VR] * width * abs(c[C_TVP])
         vm = capacity(a, depth, p)
@@ -506,6 +506,7 @@ def constitutive_update(c, backup, J, du, ds, dth, dt, u_v, u_v_new, r_k, radius
     Newton failure the increment is split into 4, 16 and 64 sub-increments.
     Returns (status, separated)."""
     kn, kt, kr, cn, ct, cr = stiff
+    r0 = kn  # N-M's hardening slope R0 = K_N on loading (spec §2.7)
     if du < 0.0:  # unloading stiffness (option, spec §6 item 12)
         kn *= p[P_UNLOAD]
         cn *= p[P_UNLOAD]
@@ -528,7 +529,8 @@ def constitutive_update(c, backup, J, du, ds, dth, dt, u_v, u_v_new, r_k, radius
             a = footprint(u, r_k, p)
             width = max(2.0 * a, p[P_BMIN])
             status, separated = update_once(c, du / n, ds / n, dth / n, dt / n, kn, kt, kr, cn,
-                                            ct, cr, u, a, width, radius, frozen, may_slide, J, p)
+                                            ct, cr, r0, u, a, width, radius, frozen, may_slide, J,
+                                            p)
             if status != OK or separated:
                 break
         if status == OK:

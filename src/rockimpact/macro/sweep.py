@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ParameterError
 from .bimpam import BIMPAM
 from .parameters import G, Launch
 
@@ -27,8 +28,10 @@ def labiouse_peak_force(height, mass: float, radius: float, plate_modulus: float
 
 
 def run(model: BIMPAM, heights, thetas) -> list[dict]:
-    """One summary row per (height [m], theta0 [rad]) pair (batch solve)."""
-    H, T = np.meshgrid(np.asarray(heights, float), np.asarray(thetas, float), indexing="ij")
+    """One summary row per (height [m], theta0 [rad]) pair (batch solve). theta0 = 0 is
+    always included: the vertical impact normalises Fig. 12 and makes Fig. 6."""
+    thetas = np.union1d(np.asarray(thetas, float), [0.0])
+    H, T = np.meshgrid(np.asarray(heights, float), thetas, indexing="ij")
     v0 = np.sqrt(2 * G * H)
     out = model.solve_many(v0.ravel(), T.ravel())
     rows = []
@@ -70,7 +73,9 @@ def figures(model: BIMPAM, rows: list[dict], out, plate_modulus: float = 15e6,
     paths = []
     heights = sorted({r["height"] for r in rows})
     thetas = sorted({r["theta0_deg"] for r in rows})
-    vertical = [r for r in rows if r["theta0_deg"] == thetas[0]]
+    if thetas[0] != 0.0:
+        raise ParameterError("the sweep's rows must hold theta0 = 0 (sweep.run adds it)")
+    vertical = [r for r in rows if r["theta0_deg"] == 0.0]
 
     # Fig. 6: peak deceleration and penetration against the fall height
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
