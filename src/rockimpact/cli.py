@@ -109,11 +109,8 @@ def _bimpam(args) -> int:
     from .errors import ParameterError
     from .macro import Launch
 
-    if (args.height is None) == (args.speed is None):
-        if args.speed is None:
-            args.height = 4.9
-        else:
-            raise ParameterError("give one of --height [m] and --speed [m/s]")
+    if args.height is None and args.speed is None:
+        args.height = 4.9  # the seed's reference test; Launch refuses both at once
     for name in ("theta", "slope"):
         value = getattr(args, name)
         if not 0.0 <= value < 90.0:

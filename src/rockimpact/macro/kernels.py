@@ -73,9 +73,9 @@ SUBSTEPS = (1, 4, 16, 64)
 
 # constitutive state (array ``c``): spring forces, total forces, hardening, plastic
 # displacements, and the work ledger of the soil
-(C_VS, C_HS, C_MS, C_V, C_H, C_M, C_LAM, C_UVP, C_SVP, C_TVP, C_WVP, C_WRAD, C_WSLIP,
- C_EEL, C_F, C_FROZEN, C_XI, C_HN, C_MN, C_SLIDING, C_SLIDES) = range(21)
-N_C = 21
+(C_VS, C_HS, C_MS, C_V, C_H, C_M, C_LAM, C_SVP, C_TVP, C_WVP, C_WRAD, C_WSLIP,
+ C_EEL, C_F, C_FROZEN, C_XI, C_HN, C_MN, C_SLIDING, C_SLIDES) = range(20)
+N_C = 20
 
 
 @kernel
@@ -461,29 +461,22 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, r0, u_v, a, width, r
     c[C_VS] += kn * de1
     c[C_HS] += kt * de2
     c[C_MS] += kr * de3
-    if parallel:  # the dashpot sees the whole rate
-        V = c[C_VS] + cn * du / dt
-        H = c[C_HS] + ct * ds / dt
-        M = c[C_MS] + cr * dth / dt
-        rad = 0.5 * ((V_old - Vs_old + V - c[C_VS]) * du + (H_old - Hs_old + H - c[C_HS]) * ds
-                     + (M_old - Ms_old + M - c[C_MS]) * dth)
-    else:
-        V = c[C_VS] + cn * de1 / dt
-        H = c[C_HS] + ct * de2 / dt
-        M = c[C_MS] + cr * de3 / dt
-        rad = 0.5 * ((V_old - Vs_old + V - c[C_VS]) * de1 + (H_old - Hs_old + H - c[C_HS]) * de2
-                     + (M_old - Ms_old + M - c[C_MS]) * de3)
-    c[C_WRAD] += rad
+    # the dashpot sees the whole increment in parallel, the elastic one in series
+    r1, r2, r3 = (du, ds, dth) if parallel else (de1, de2, de3)
+    V = c[C_VS] + cn * r1 / dt
+    H = c[C_HS] + ct * r2 / dt
+    M = c[C_MS] + cr * r3 / dt
+    c[C_WRAD] += 0.5 * ((V_old - Vs_old + V - c[C_VS]) * r1 + (H_old - Hs_old + H - c[C_HS]) * r2
+                        + (M_old - Ms_old + M - c[C_MS]) * r3)
     c[C_EEL] += 0.5 * ((Vs_old + c[C_VS]) * de1 + (Hs_old + c[C_HS]) * de2
                        + (Ms_old + c[C_MS]) * de3)
     # the slider carries Q in series, the springs' Q_s in parallel
     if parallel:
-        V_old, H_old, M_old = Vs_old, Hs_old, Ms_old
-        Vsl, Hsl, Msl = c[C_VS], c[C_HS], c[C_MS]
+        V_sl, H_sl, M_sl = Vs_old + c[C_VS], Hs_old + c[C_HS], Ms_old + c[C_MS]
     else:
-        Vsl, Hsl, Msl = V, H, M
-    c[C_WVP] += 0.5 * ((V_old + Vsl) * dvp1 + (H_old + Hsl) * dvp2 + (M_old + Msl) * dvp3)
-    c[C_WSLIP] += 0.5 * ((H_old + Hsl) * slip + (M_old + Msl) * topple)
+        V_sl, H_sl, M_sl = V_old + V, H_old + H, M_old + M
+    c[C_WVP] += 0.5 * (V_sl * dvp1 + H_sl * dvp2 + M_sl * dvp3)
+    c[C_WSLIP] += 0.5 * (H_sl * slip + M_sl * topple)
     c[C_V], c[C_H], c[C_M] = V, H, M
     c[C_XI], c[C_HN], c[C_MN] = V / vm, H / (p[P_MU] * vm), M / (p[P_PSI] * width * vm)
     c[C_F] = Fs
@@ -491,7 +484,6 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, r0, u_v, a, width, r
     c[C_LAM] += dvp1 + p[P_ALPHA_VT] * abs(dvp2) + p[P_ALPHA_VR] * width * abs(dvp3)
     if c[C_LAM] < 0.0:
         c[C_LAM] = 0.0
-    c[C_UVP] += dvp1
     c[C_SVP] += dvp2
     c[C_TVP] += dvp3
     if not (math.isfinite(V) and math.isfinite(H) and math.isfinite(M)):
@@ -601,7 +593,6 @@ def integrate(p, blk, lau, ctl, hist, summ):
     end = END_TIME_LIMIT
     status = OK
     resting = 0.0
-    x_t_prev = 0.0
     while t < t_max:
         stiff = stiffness(footprint(u_v, r_k, p), u_v, c[C_V], p)
         dt = time_step(dt_max, stiff, mass, inertia, d, p)
@@ -614,8 +605,7 @@ def integrate(p, blk, lau, ctl, hist, summ):
         hn, e, r_k = support(A, C, phi_b0 + th)
         u_new = hn - z_n
         dth = dt * om
-        ds = (x_t - x_t_prev) - d * dth
-        x_t_prev = x_t
+        ds = dt * w_t - d * dth
         slip += ds
         status, separated = constitutive_update(c, backup, J, u_new - u_v, ds, dth, dt, u_v,
                                                 u_new, r_k, radius, stiff, p)

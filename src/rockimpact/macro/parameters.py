@@ -80,9 +80,9 @@ class BIMPAMParameters:
         check_positive("k_E (Janbu modulus number)", self.k_E, "-")
         check_range("n_E (Janbu exponent)", self.n_E, 0.0, 1.0, "-")
         check_range("nu (Poisson's ratio)", self.nu, 0.0, 0.5, "-", closed=False)
-        for name in ("eta_N", "eta_T", "eta_R", "alpha_vt", "alpha_vr", "c_v", "Delta1",
-                     "Delta2"):
-            check_nonnegative(name, getattr(self, name), "-" if name[0] != "c" else "1/s")
+        for name in ("eta_N", "eta_T", "eta_R", "alpha_vt", "alpha_vr", "Delta1", "Delta2"):
+            check_nonnegative(name, getattr(self, name), "-")
+        check_nonnegative("c_v (fluidity)", self.c_v, "1/s")
         check_range("beta (yield-shape exponent)", self.beta, 0.5, 2.0, "-")
         check_range("delta (cone friction angle)", self.delta, 0.0, math.pi / 2, "rad",
                     closed=False)
@@ -126,6 +126,10 @@ _OPTION_SLOTS = {"nucleus": K.P_NUCLEUS, "length": K.P_LENGTH, "confinement": K.
                  "hardening": K.P_HARDEN, "potential": K.P_POTENTIAL, "sliding": K.P_SLIDING,
                  "dashpot": K.P_DASHPOT, "footprint": K.P_FOOTPRINT, "lever": K.P_LEVER,
                  "slide_test": K.P_SLIDE_TEST, "direction": K.P_DIRECTION}
+
+
+_OPTION_UNITS = {"p_a": "Pa", "p_ref": "Pa", "p_min": "Pa", "rest_speed": "m/s",
+                 "rest_time": "s"}
 
 
 @dataclass(frozen=True)
@@ -197,7 +201,7 @@ class BIMPAMOptions:
                 raise ParameterError(f"option {name} must be one of {allowed}, got {value!r}")
         for f in fields(self):
             if f.name not in CHOICES and f.name != "tip_rounding":
-                check_positive(f.name, getattr(self, f.name), "-")
+                check_positive(f.name, getattr(self, f.name), _OPTION_UNITS.get(f.name, "-"))
         check_range("tip_rounding", self.tip_rounding, 0.0, 0.5, "-")
         check_range("rho_c_min", self.rho_c_min, 0.0, 1.0, "-", closed=False)
         check_range("dt_safety", self.dt_safety, 0.0, 0.5, "-")

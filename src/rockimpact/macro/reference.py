@@ -17,5 +17,3 @@ def _load_plain():
 
 
 kernels = _load_plain()
-integrate = kernels.integrate
-integrate_many = kernels.integrate_many
