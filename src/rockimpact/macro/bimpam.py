@@ -107,6 +107,7 @@ def summary_from_vector(s: np.ndarray, launch_vec: np.ndarray, mass: float) -> d
 
 
 def ledger_from_vector(s: np.ndarray) -> dict:
+    """The energy ledger [J] of one kernel summary vector (see :class:`ImpactResult`)."""
     return {"e_kin_in": s[K.S_E_IN], "kinetic": s[K.S_E_KIN], "rotational": s[K.S_E_ROT],
             "gravity_work": s[K.S_W_GRAV], "viscoplastic": s[K.S_W_VP],
             "radiation": s[K.S_W_RAD], "slip": s[K.S_W_SLIP], "elastic": s[K.S_E_EL]}

@@ -207,6 +207,7 @@ class BIMPAMOptions:
         check_range("dt_safety", self.dt_safety, 0.0, 0.5, "-")
 
     def replace(self, **changes) -> "BIMPAMOptions":
+        """A copy with ``changes`` (validated)."""
         return type(self)(**{**asdict(self), **changes})
 
 

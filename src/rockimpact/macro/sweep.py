@@ -45,6 +45,7 @@ def run(model: BIMPAM, heights, thetas) -> list[dict]:
 
 
 def write_csv(rows: list[dict], path) -> Path:
+    """Write the sweep's rows (:data:`FIELDS`, SI units, theta0 in degrees) as CSV."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
