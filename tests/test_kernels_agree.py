@@ -124,3 +124,19 @@ def test_facet_kernel_agrees():
     assert np.abs(out[0][1]).max() > 0
     for x, y in zip(*out):
         assert np.allclose(x, y, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(y).max()))
+
+
+def test_fixed_grain_power_agrees():
+    """Power of grains of prescribed motion: the contact force (total minus weight) against
+    their velocity, the same in both backends and equal to a hand sum."""
+    rng = np.random.default_rng(3)
+    n = 50
+    force, torque, vel, omega = (rng.normal(size=(n, 3)) for _ in range(4))
+    mass = rng.uniform(0.5, 2.0, n)
+    fixed = np.array([1, 7, 30], dtype=np.int64)
+    gravity = np.array([0.0, 0.0, -9.81])
+    expected = -sum(np.dot(force[i] - mass[i] * gravity, vel[i]) + np.dot(torque[i], omega[i])
+                    for i in fixed)
+    for backend in (kernels, reference):
+        got = backend.fixed_power(fixed, force, torque, mass, vel, omega, gravity)
+        assert got == pytest.approx(expected, rel=1e-12)

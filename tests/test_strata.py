@@ -111,6 +111,27 @@ def test_pluviation_gives_a_settled_physical_packing(small_packing):
     assert report.d50 == pytest.approx(0.03, rel=0.05) and report.seed == 4
 
 
+def test_lithostatic_vertical_stress_in_a_pluviated_column():
+    """A frictionless pluviation carries its weight without arching: sigma_zz measured in a
+    sphere at mid-depth equals the weight of the grains above it per unit box area, and the
+    box reports the stratum's K0 and a denser state than the frictional one."""
+    from rockimpact.generate.pluviation import Pluviation
+
+    lx, ly, lz = 0.25, 0.25, 0.3
+    plu = Pluviation(PSD(0.03, 1.5), (lx, ly, lz), friction=0.0)
+    packing, report = plu.generate(seed=2)
+    sim = Simulation(packing, LinearCoulomb(kn_over_d=plu.kn_over_d, friction=0.0,
+                                            restitution=0.5),
+                     planes=box_planes((0, 0, 0), (lx, ly, 10.0)), max_initial_overlap=0.02)
+    sim.run(until=At(seconds=0.05))  # the trimmed packing re-seats its contacts
+    for z in (0.1, 0.14):
+        m = measure_sphere(sim, (0.5 * lx, 0.5 * ly, z), 0.08)
+        q = sim.particles
+        weight = 9.81 * q.mass[q.position[:, 2] > z].sum() / (lx * ly)
+        assert m.stress[2, 2] == pytest.approx(-weight, rel=3e-2)
+    assert 0.5 < report.k0 < 1.3 and report.void_ratio < 0.6
+
+
 def test_pluviation_is_deterministic_for_a_seed(small_packing):
     plu, (packing, report) = small_packing
     again, report2 = plu.generate(seed=4)

@@ -1,7 +1,7 @@
 """The ``rockimpact`` command.
 
     rockimpact demo [--out DIR] [--height H] [--theta DEG] [--json]
-    rockimpact stratum --size LX LY LZ --d50 D --cu CU [--mu0 MU] [--fall-height H]
+    rockimpact stratum --size LX LY LZ --d50 D --cu CU [--mu0 MU | --dr DR] [--fall-height H]
                        [--seed S] [--json] [--out FILE]
     rockimpact bimpam [--height H | --speed V0] [--theta DEG] [--slope DEG] [--mass M]
                       [--radius R] [--aspect A] [--spin W] [--set NAME=VALUE ...]
@@ -48,27 +48,36 @@ def _demo(args) -> int:
 
 
 def _stratum(args) -> int:
+    from dataclasses import replace
+
     from .errors import ParameterError
     from .generate import PSD, Pluviation
+    from .generate.density import friction_for_dr
     from .io.packings import cached_packing, save_packing
 
-    if args.dr is not None:
-        raise ParameterError("density control by a target Dr (--dr) is not implemented yet; "
-                             "choose the deposition friction with --mu0 (0 gives e ~ 0.53 for "
-                             "Cu = 1.5, the paper's dense state)")
     import time
 
     start = time.perf_counter()
     plu = Pluviation(PSD(args.d50, args.cu), tuple(args.size), friction=args.mu0,
                      fall_height=args.fall_height)
+    bounds = None
+    if args.dr is not None:
+        if args.mu0:
+            raise ParameterError("give either --mu0 or --dr, not both")
+        mu0, bounds, _ = friction_for_dr(plu, args.seed, args.dr)
+        plu = replace(plu, friction=mu0)
     packing, report, cached = cached_packing(plu, args.seed, progress=not args.json)
     if args.out:
         save_packing(args.out, packing, plu.parameters(), report, args.seed)
-    out = {"n_grains": report["n_grains"], "e": report["void_ratio"], "dr": None,
+    dr = bounds.relative_density(report["void_ratio"]) if bounds else None
+    out = {"n_grains": report["n_grains"], "e": report["void_ratio"], "dr": dr,
            "solid_fraction": report["solid_fraction"], "density": report["density"],
            "k0": report["k0"], "coordination": report["coordination"], "d10": report["d10"],
            "d50": report["d50"], "d60": report["d60"], "seconds": time.perf_counter() - start,
-           "generation_seconds": report["seconds"], "cached": cached, "seed": args.seed}
+           "generation_seconds": report["seconds"], "cached": cached, "seed": args.seed,
+           "mu0": plu.friction}
+    if bounds:
+        out.update({"e_min": bounds.e_min, "e_max": bounds.e_max, "target_dr": args.dr})
     print(json.dumps(out) if args.json else "\n".join(f"{k:>15}: {v}" for k, v in out.items()))
     return 0
 
@@ -191,7 +200,8 @@ def main(argv=None) -> int:
     st.add_argument("--cu", type=float, default=1.5, help="D60/D10 [-]")
     st.add_argument("--mu0", type=float, default=0.0, help="deposition friction [-]")
     st.add_argument("--fall-height", type=float, default=0.2, help="fall of the rain [m]")
-    st.add_argument("--dr", type=float, default=None, help="target relative density (not yet)")
+    st.add_argument("--dr", type=float, default=None, help="target relative density [-]: mu0 is searched on a small specimen "
+                    "(e_min, e_max cached), then the box is pluviated once")
     st.add_argument("--seed", type=int, default=0)
     st.add_argument("--json", action="store_true")
     st.add_argument("--out", default=None, help="also write the packing (HDF5)")

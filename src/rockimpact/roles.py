@@ -84,6 +84,11 @@ class Coupler(ABC):
     def receive(self, sim) -> None:
         """Move the wall facets with the far field's interface nodes."""
 
+    def advance(self, sim, dt: float) -> None:
+        """One exchange of a step of ``dt`` [s]: send, advance ``sim.farfield``, receive."""
+        sim.farfield.advance(dt, self.send(sim))
+        self.receive(sim)
+
 
 class Macroelement(ABC):
     """Solves a whole impact from launch conditions (no grains)."""

@@ -165,7 +165,7 @@ class Simulation:
             half-kick v += dt/2 F/m, drift x += dt v   (grains, block, facet vertices)
             neighbour update, only if the skin is exceeded
             contact forces: grain-grain, block, facets (histories updated)
-            coupler.send -> far field advances -> coupler.receive (moves the facets)
+            coupler.advance: send -> far field advances -> receive (facet velocities)
             gather forces and half-kick v += dt/2 F/m  (grains, with planes; block)
             clock: t += dt, step += 1
             non-finite check; recorders whose trigger fires; stop if ``until`` fires
@@ -192,6 +192,9 @@ class Simulation:
         self.law = law if law is not None else LinearCoulomb(kn_over_d=90e6)
         self.planes = list(planes or [])
         self.facet_walls = list(facet_walls or [])
+        for wall in getattr(coupler, "walls", []):  # the coupler's interface is a wall too
+            if not any(wall is w for w in self.facet_walls):
+                self.facet_walls.append(wall)
         self.block = block
         self.gravity = np.asarray(gravity, dtype=np.float64)
         if self.gravity.shape != (3,) or not np.isfinite(self.gravity).all():
@@ -289,7 +292,8 @@ class Simulation:
             candidates.append((self.law.critical_time_step(float(p.radius[i]), float(p.mass[i])),
                                "lightest grain"))
         if self.farfield is not None:
-            candidates.append((self.farfield.stable_time_step(), "far field"))
+            k = getattr(self.coupler, "subcycle", 1)  # the far field steps k dt at a time
+            candidates.append((self.farfield.stable_time_step() / k, "far field"))
         if not candidates:
             raise ParameterError("a simulation needs grains or a far field")
         dt, self._critical_reason = min(candidates)
@@ -385,9 +389,7 @@ class Simulation:
         self._drift(dt)
         self._contact_forces(dt)
         if self.coupler is not None:
-            loads = self.coupler.send(self)
-            self.farfield.advance(dt, loads)
-            self.coupler.receive(self)
+            self.coupler.advance(self, dt)
         elif self.farfield is not None:
             self.farfield.advance(dt, InterfaceLoads(np.zeros(0, dtype=np.int64), np.zeros((0, 3))))
         self._gather_kick(dt)
@@ -468,9 +470,9 @@ class Simulation:
     def _book_fixed_grains(self, dt: float) -> None:
         """Grains of prescribed motion act like moving walls: the power they deliver to the
         rest, -(contact force on them) . v, integrated by the trapezoidal rule."""
-        p, f = self.particles, self._fixed
-        contact = p.force[f] - p.mass[f, None] * self.gravity
-        power = -float(np.sum(contact * p.velocity[f]) + np.sum(p.torque[f] * p.angular_velocity[f]))
+        p = self.particles
+        power = self.kernels.fixed_power(self._fixed, p.force, p.torque, p.mass, p.velocity,
+                                         p.angular_velocity, self.gravity)
         self.wall_work += 0.5 * (self._fixed_power + power) * dt
         self._fixed_power = power
 

@@ -522,6 +522,18 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
     return e_fric, e_damp, check
 
 
+@numba.njit(**_opts)
+def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
+    """Power delivered to the free grains by grains of prescribed motion (indices ``fixed``),
+    -sum_f [(F_f - m_f g) . v_f + T_f . w_f] [W]: their contact force, not their weight."""
+    total = 0.0
+    for k in range(fixed.size):
+        i = fixed[k]
+        for a in range(3):
+            total -= (force[i, a] - mass[i] * gravity[a]) * vel[i, a] + torque[i, a] * omega[i, a]
+    return total
+
+
 @numba.njit(parallel=True, **_opts)
 def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomega, b_radius,
                  b_mass, P, dt, ext_force, ext_torque, rotate, out):
@@ -600,6 +612,11 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
     return e_fric, e_damp
 
 
+# facets whose unit normals are within 20 degrees are one surface for a grain: a wall that
+# follows a far field bends by far less, the corners of a box are 90 degrees
+COPLANAR = math.cos(math.radians(20.0))
+
+
 @numba.njit(inline="always", **_opts)
 def closest_on_triangle(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """Closest point of triangle abc to p (Ericson 2005, Real-Time Collision Detection,
@@ -646,7 +663,11 @@ def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, ba
     A closest point on a facet's edge or vertex is a contact only if no other facet of the
     grain is closer (else it is the edge of a coplanar neighbour whose face carries the
     contact), and equal closest points count once: a grain on a shared edge or vertex of a
-    flat triangulated wall feels one contact, as on a plane.
+    flat triangulated wall feels one contact, as on a plane. Face contacts on facets
+    whose normals are within 20 degrees (``COPLANAR``) are one contact too, the deepest:
+    over a shallow concave crease (a wall following a deforming far field) several feet
+    fall inside their faces, and counting each would multiply the force there and drop
+    it, discontinuously, where a foot leaves its face.
     """
     n_c = cand_grain.shape[0]
     dist = np.empty(n_c)
@@ -683,6 +704,45 @@ def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, ba
                     touch[c] = False
                     break
             o += 1
+    face = np.empty(n_c, dtype=np.bool_)
+    for c in range(n_c):
+        face[c] = touch[c] and min(bary[c, 0], bary[c, 1], bary[c, 2]) > 0.0
+    for c in range(n_c):
+        if not face[c]:
+            continue
+        i = cand_grain[c]
+        tol = 1e-9 * radius[i]
+        o = c - 1
+        while o >= 0 and cand_grain[o] == i:
+            o -= 1
+        o += 1
+        while o < n_c and cand_grain[o] == i:
+            if (o != c and face[o]
+                    and _normals_dot(vertices, triangles, cand_facet[c], cand_facet[o]) > COPLANAR
+                    and (dist[o] < dist[c] - tol or (dist[o] <= dist[c] + tol and o < c))):
+                touch[c] = False
+                break
+            o += 1
+
+
+@numba.njit(inline="always", **_opts)
+def _normal(vertices, triangles, t):
+    """Unnormalised normal (b - a) x (c - a) of triangle t."""
+    a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+    ux, uy, uz = (vertices[b, 0] - vertices[a, 0], vertices[b, 1] - vertices[a, 1],
+                  vertices[b, 2] - vertices[a, 2])
+    vx, vy, vz = (vertices[c, 0] - vertices[a, 0], vertices[c, 1] - vertices[a, 1],
+                  vertices[c, 2] - vertices[a, 2])
+    return uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+
+
+@numba.njit(inline="always", **_opts)
+def _normals_dot(vertices, triangles, t, u):
+    """|n_t . n_u| of the unit normals of triangles t and u."""
+    ax, ay, az = _normal(vertices, triangles, t)
+    bx, by, bz = _normal(vertices, triangles, u)
+    return abs(ax * bx + ay * by + az * bz) / math.sqrt(
+        (ax * ax + ay * ay + az * az) * (bx * bx + by * by + bz * bz))
 
 
 @numba.njit(inline="always", **_opts)

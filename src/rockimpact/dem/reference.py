@@ -9,7 +9,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .kernels import (
-    FIXED, HERTZ_DAMP, MODEL_LINEAR, NO_ROTATION, P_DAMP, P_ESTAR, P_GSTAR, P_KAPPA, P_KN,
+    COPLANAR, FIXED, HERTZ_DAMP, MODEL_LINEAR, NO_ROTATION, P_DAMP, P_ESTAR, P_GSTAR, P_KAPPA, P_KN,
     P_KT_RATIO, P_MODEL, P_MU,
 )
 
@@ -224,6 +224,12 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
     return e_fric, e_damp, float(np.sum(vel**2) + np.sum(omega**2))
 
 
+def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
+    """Power delivered to the free grains by the grains of prescribed motion [W]."""
+    contact = force[fixed] - mass[fixed, None] * gravity
+    return -float(np.sum(contact * vel[fixed]) + np.sum(torque[fixed] * omega[fixed]))
+
+
 def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomega, b_radius,
                  b_mass, P, dt, ext_force, ext_torque, rotate, out):
     out[:] = 0.0
@@ -290,7 +296,8 @@ def facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles):
     """Closest points of the candidate pairs: (bary, q, dx, d, touching).
 
     A closest point on a facet's edge or vertex is a contact only if no other facet of the
-    grain is closer, and equal closest points count once (see kernels._facet_geometry).
+    grain is closer, and equal closest points count once; of two face contacts on nearly
+    coplanar facets only the deeper counts (see kernels._facet_geometry).
     """
     tri = triangles[cand_facet]
     bary = closest_on_triangle(pos[cand_grain], vertices[tri[:, 0]], vertices[tri[:, 1]],
@@ -308,6 +315,17 @@ def facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles):
         # a tie goes to a face contact, then to the first edge contact
         winners = same & ((bary.min(axis=1) > 0.0) | ((np.arange(len(d)) < c) & touching))
         if (same & (d < d[c] - tol)).any() or (winners & (d <= d[c] + tol)).any():
+            touching[c] = False
+    face = touching & (bary.min(axis=1) > 0.0)
+    corners = vertices[triangles[cand_facet]]
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    index = np.arange(len(d))
+    for c in np.flatnonzero(face):
+        tol = 1e-9 * r[c]
+        rivals = (face & (cand_grain == cand_grain[c]) & (index != c)
+                  & (np.abs(normal @ normal[c]) > COPLANAR))
+        if (rivals & ((d < d[c] - tol) | ((d <= d[c] + tol) & (index < c)))).any():
             touching[c] = False
     return bary, q, dx, d, touching
 

@@ -9,11 +9,17 @@ almost no fall: loose), then reaches Dr0 ~ 90 % (e0 = 0.538) by choosing mu0::
 
 The void ratio grows with mu0 (friction arrests the grains before they find the denser
 arrangements), so the search is a bisection on mu0 at a fixed fall height.
+
+Both the bounds and the search run on a *specimen*: the same grains, law and fall in a box of
+at most 8 x 8 x 6.5 of the largest grains (about 1,600 grains for the paper's), whose void ratio is
+measured in a sphere away from its walls like the full stratum's. :func:`stratum_for_dr` then
+pluviates the full box once with the mu0 found. The bounds are cached beside the packings.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import json
+from dataclasses import asdict, dataclass, field, replace
 
 from ..errors import ParameterError, check_range
 from .pluviation import Pluviation, PluviationReport
@@ -119,3 +125,43 @@ def find_friction(template: Pluviation, seed: int, target_e: float, tolerance: f
     raise ParameterError(f"no mu0 reached e = {target_e:g} +- {tolerance:g} in {max_runs} "
                          f"pluviations; tried (mu0, e): "
                          + ", ".join(f"({m:.3g}, {e:.4g})" for m, e in evaluations))
+
+
+def specimen(template: Pluviation) -> Pluviation:
+    """The small box of ``template``'s grains that the bounds and the mu0 search use:
+    8 x 8 x 6.5 of the largest grains, or the template's own box where that is smaller [m]."""
+    d = template.psd.d_max
+    return replace(template, size=tuple(min(float(v), k * d)
+                                        for v, k in zip(template.size, (8.0, 8.0, 6.5))))
+
+
+def cached_bounds(template: Pluviation, seed: int) -> DensityBounds:
+    """:func:`density_bounds` of ``template``'s :func:`specimen`, from the cache when there."""
+    from ..io.packings import cache_folder, cache_key
+
+    small = specimen(template)
+    parameters = {"bounds_of": replace(small, friction=0.0, fall_height=0.0).parameters()}
+    path = cache_folder() / f"bounds-{cache_key(parameters, seed)}.json"
+    if path.exists():
+        data = json.loads(path.read_text())
+        runs = [(mu, h, PluviationReport(**r)) for mu, h, r in data["runs"]]
+        return DensityBounds(data["e_min"], data["e_max"], runs)
+    bounds = density_bounds(small, seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"e_min": bounds.e_min, "e_max": bounds.e_max,
+                                "runs": [(mu, h, asdict(r)) for mu, h, r in bounds.runs]}))
+    return bounds
+
+
+def friction_for_dr(template: Pluviation, seed: int, dr: float, tolerance: float = 0.01):
+    """(mu0, bounds, search): the deposition friction that gives relative density ``dr``
+    [-] on ``template``'s specimen at its fall height."""
+    check_range("dr", dr, 0.0, 1.0, "-")
+    bounds = cached_bounds(template, seed)
+    target = bounds.void_ratio(dr)
+    try:
+        search = find_friction(specimen(template), seed, target, tolerance=tolerance)
+    except ParameterError as err:
+        raise ParameterError(f"Dr = {dr:g} (e = {target:.4g}, with e_min = {bounds.e_min:.4g} "
+                             f"and e_max = {bounds.e_max:.4g}) cannot be reached: {err}") from None
+    return search.friction, bounds, search

@@ -15,7 +15,13 @@ stratum; e_max/e_min from series of pluviations varying the fall height and mu0)
    e_max/e_min calibration absorbs); the run ends when the mean kinetic energy per grain
    falls below ``ke_tolerance`` m_mean g D50 (the settling criterion) or fails after
    ``max_time``;
-4. grains whose tops stand above the box height are removed.
+4. once every grain is released and the mean kinetic energy per grain is below
+   ``lock_level`` m_mean g D50 (the rain has landed), the friction is raised to
+   ``lock_friction``: a frictionless deposit has no angle of repose, and the slow flow that
+   flattens its surface took three quarters of the run; the void ratio and K0 inside are
+   already set (tangential springs start from zero), as when the paper raises mu to 0.35
+   after deposition;
+5. grains whose tops stand above the box height are removed.
 
 The report gives the void ratio, porosity and density measured in a sphere at mid-height
 away from the walls, K0 = sigma_h / sigma_v in the same sphere, the coordination number and
@@ -26,7 +32,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -53,7 +59,8 @@ class PluviationReport:
 
     Attributes: n_grains, void_ratio e [-], porosity [-], solid_fraction [-], density (dry
     bulk) [kg/m3], k0 = sigma_h/sigma_v [-], coordination [-], settling_time (simulated)
-    [s], seconds (wall clock) [s], d10, d50, d60 (realised) [m], seed.
+    [s], seconds (wall clock) [s], d10, d50, d60 (realised) [m], seed, steps (time steps of
+    the deposition), lock_time (when the friction was raised) [s].
     """
 
     n_grains: int
@@ -69,6 +76,8 @@ class PluviationReport:
     d50: float
     d60: float
     seed: int
+    steps: int = 0
+    lock_time: float = float("nan")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -95,6 +104,24 @@ class _Hopper(Operation):
         top = float(np.max(p.position[landed, 2] + p.radius[landed])) if landed.any() else 0.0
         release = frozen & (p.position[:, 2] - p.radius <= top + self.gap)
         p.flags[release] &= np.uint8(0xFF ^ FIXED)
+
+
+class _Lock(Operation):
+    """Raise the friction to ``friction`` (never lower it) once the hopper is empty and the
+    mean kinetic energy per grain is below ``level`` [J]."""
+
+    def __init__(self, hopper, level, friction):
+        self.trigger = Every(steps=50)
+        self.hopper, self.level, self.friction = hopper, level, friction
+        self.time = None
+
+    def apply(self, sim) -> None:
+        if self.time is not None or not self.hopper.done:
+            return
+        p = sim.particles
+        if 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1))) < self.level:
+            sim.law = replace(sim.law, friction=max(self.friction, sim.law.friction))
+            self.time = sim.time
 
 
 @dataclass
@@ -125,7 +152,13 @@ class Pluviation(Generator):
     max_time : float
         Longest simulated deposition [s].
     safety : float
-        Time step as a fraction of the critical one [-].
+        Time step as a fraction of the critical one [-] (a dense bed breaks between 1.0 and
+        1.1, ``benchmarks/dem_stability.py``).
+    lock_level : float
+        The friction is raised to ``lock_friction`` below this mean kinetic energy per
+        grain, in units of m_mean g D50 [-]; 0 never raises it.
+    lock_friction : float
+        Friction of the final settling [-].
     """
 
     psd: PSD
@@ -139,7 +172,9 @@ class Pluviation(Generator):
     density: float = 2690.0
     ke_tolerance: float = 1e-6
     max_time: float = 20.0
-    safety: float = 0.2
+    safety: float = 0.35
+    lock_level: float = 1e-3
+    lock_friction: float = 0.35
 
     def __post_init__(self):
         lx, ly, lz = (float(v) for v in self.size)
@@ -152,6 +187,8 @@ class Pluviation(Generator):
         check_nonnegative("fall_height", self.fall_height, "m")
         check_positive("max_time", self.max_time, "s")
         check_positive("ke_tolerance", self.ke_tolerance, "-")
+        check_nonnegative("lock_level", self.lock_level, "-")
+        check_nonnegative("lock_friction", self.lock_friction, "-")
 
     def parameters(self) -> dict:
         """Everything that defines the packing (the cache key with the seed)."""
@@ -166,7 +203,7 @@ class Pluviation(Generator):
         lx, ly, lz = (float(v) for v in self.size)
         rng = np.random.default_rng(seed)
         diameters = self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, rng)
-        positions, layer = self._column(diameters, lx, ly, rng)
+        positions = self._column(diameters, lx, ly, rng)
         grains = ParticleState.spheres(positions, 0.5 * diameters, self.density,
                                        rotation=self.rotation)
         grains.flags |= FIXED
@@ -175,10 +212,12 @@ class Pluviation(Generator):
         hopper = _Hopper(speed, 0.5 * self.psd.d_max, 0.3 * speed)
         law = LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
                             friction=self.friction, restitution=self.restitution)
+        m_g_d = float(np.mean(grains.mass)) * G * self.psd.d50
+        lock = _Lock(hopper, self.lock_level * m_g_d, self.lock_friction)
         sim = Simulation(grains, law, planes=box_planes((0, 0, 0), (lx, ly, 1e3)),
-                         safety=self.safety, operations=[hopper], max_initial_overlap=0.01)
-        m_mean = float(np.mean(sim.particles.mass))
-        threshold = self.ke_tolerance * m_mean * G * self.psd.d50
+                         safety=self.safety, operations=[hopper, lock],
+                         max_initial_overlap=0.01)
+        threshold = self.ke_tolerance * m_g_d
 
         def settled(s):
             if not hopper.done or s.step % 50:
@@ -208,24 +247,34 @@ class Pluviation(Generator):
             k0=float(0.5 * (sxx + syy) / szz) if szz else float("nan"),
             coordination=m.coordination, settling_time=settling_time,
             seconds=_time.perf_counter() - start, d10=d["d10"], d50=d["d50"], d60=d["d60"],
-            seed=int(seed))
+            seed=int(seed), steps=int(sim.step),
+            lock_time=float("nan") if lock.time is None else float(lock.time))
         return packing, report
 
     def _column(self, diameters, lx, ly, rng):
-        """Frozen lattice of layers above the box: positions (n, 3) and layer index."""
-        spacing = 1.02 * self.psd.d_max
-        nx, ny = int(lx // spacing), int(ly // spacing)
-        if nx < 1 or ny < 1:
+        """Frozen hexagonal close-packed lattice (ABAB layers, nearest neighbours 1.02 d_max
+        apart; 1.4 times the grains per height of a cubic lattice, so the rain is denser) above
+        the box, each grain jittered in a horizontal disc small enough that no two overlap and
+        none touches a wall: positions (n, 3) [m]."""
+        a = 1.02 * self.psd.d_max
+        row, layer_height = a * math.sqrt(3.0) / 2.0, a * math.sqrt(2.0 / 3.0)
+        shift = np.array([0.5 * a, a / (2.0 * math.sqrt(3.0))])  # B layers over A's hollows
+        nx = int((lx - a - shift[0]) // a) + 1
+        ny = int((ly - a - shift[1]) // row) + 1
+        if lx < a + shift[0] or ly < a + shift[1] or nx < 1 or ny < 1:
             raise ParameterError(f"the box ({lx:g} m x {ly:g} m) is too small for grains of "
                                  f"{self.psd.d_max:g} m")
-        per_layer = nx * ny
-        n = len(diameters)
+        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+        plane = np.column_stack([(ix + 0.5 * (iy % 2)).ravel() * a, iy.ravel() * row])
+        # centre the lattice (A and B together) in the box
+        span = plane.max(axis=0) + shift
+        plane += 0.5 * (np.array([lx, ly]) - span)
+        n, per_layer = len(diameters), len(plane)
         k = np.arange(n)
         layer = k // per_layer
-        ix, iy = (k % per_layer) % nx, (k % per_layer) // nx
-        slack = 0.5 * (spacing - diameters)
-        jitter = rng.uniform(-1, 1, size=(n, 2)) * slack[:, None] * 0.9
-        x = (ix + 0.5) * (lx / nx) + jitter[:, 0]
-        y = (iy + 0.5) * (ly / ny) + jitter[:, 1]
-        z = spacing * (layer + 0.5) + self.psd.d_max
-        return np.column_stack([x, y, z]), layer
+        xy = plane[k % per_layer] + shift * (layer % 2)[:, None]
+        angle = rng.uniform(0.0, 2.0 * math.pi, n)
+        radius = 0.45 * (a - diameters) * np.sqrt(rng.uniform(0.0, 1.0, n))
+        xy += radius[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+        z = layer_height * layer + a + self.psd.d_max
+        return np.column_stack([xy, z])
