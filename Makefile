@@ -18,7 +18,7 @@ $(VENV)/.docs: $(STAMP)
 	touch $(VENV)/.docs
 
 demo: $(STAMP)
-	$(VENV)/bin/rockimpact demo --out results/demo
+	$(VENV)/bin/rockimpact impact --scale demo --out results/demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -7,6 +7,8 @@
                       [--radius R] [--aspect A] [--spin W] [--set NAME=VALUE ...]
                       [--option NAME=VALUE ...] [--json] [--out FILE]
     rockimpact bimpam sweep --heights H ... --thetas DEG ... --out DIR [--me MPa]
+    rockimpact impact [SCENE.toml] [--height H] [--theta DEG] [--scale demo|paper]
+                      [--farfield fe|fd|rigid] [--paraview] [--json] [--out DIR]
     rockimpact bench {throughput,stability} [args...]
 """
 
@@ -45,6 +47,82 @@ def _demo(args) -> int:
         print(f"  energy ledger error        = {summary['energy_error']:.2e} of E_kin,in")
         print(f"  {summary['steps']} steps in {summary['seconds']:.1f} s; results {h5}, figure {png}")
     return 0
+
+
+IMPACT_KEYS = ("a_z_peak_g", "t_az_peak", "a_x_peak_g", "t_ax_peak", "u_z_max", "u_x_final",
+               "e_z", "e_x", "rot_energy_ratio", "contact_duration", "energy_error")
+
+
+def _impact(args) -> int:
+    import tomllib
+
+    from .io import write_results
+    from .scenes import impact as im
+    from .scenes.impact_plots import plot_block, plot_energy, plot_probes
+
+    data = {}
+    if args.scene:
+        with open(args.scene, "rb") as f:
+            data = tomllib.load(f)
+    data.setdefault("scale", args.scale)
+    overrides = {k: v for k, v in (("height", args.height), ("farfield", args.farfield))
+                 if v is not None}
+    if args.theta is not None:
+        overrides["theta0"] = math.radians(args.theta)
+    scene = im.ImpactScene.from_dict(data, **overrides)  # every check before any work
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scene.toml").write_text(scene.to_toml())
+    prepared = im.prepare(scene, progress=not args.quiet)
+    if args.paraview:
+        from .io.paraview import GrainWriter
+        from .triggers import Every
+
+        prepared.sim.recorders.append(GrainWriter(out / "paraview", Every(seconds=2e-3)))
+    result = im.run(scene, progress=not args.quiet, prepared=prepared)
+    bimpam = im.bimpam_beside(scene)
+    s, b = result.summary, bimpam.summary
+    h5 = write_results(out / "impact.h5", {**result.tables, "bimpam": bimpam.table},
+                       im.scene_dict(scene), seed=scene.seed, summary=_flat(s))
+    title = (f"H = {scene.height:g} m, theta0 = {math.degrees(scene.theta0):g} deg, "
+             f"far field {scene.farfield} ({s['n_grains']} grains)")
+    figures = [plot_block(result.tables["block"], bimpam.table, out / "impact_block.png", title),
+               plot_energy(result.tables["energy"], s["e_kin_in"], out / "impact_energy.png")]
+    if len(result.tables["probes"]):
+        n = (len(result.tables["probes"].columns) - 1) // 4
+        figures.append(plot_probes(result.tables["probes"], n, im.PROBES_X_OVER_R,
+                                   out / "impact_probes.png"))
+    summary = {k: s[k] for k in IMPACT_KEYS}
+    summary.update({k: s[k] for k in ("n_grains", "steps", "seconds", "farfield",
+                                      "impedance_choice", "stratum_p_wave_speed",
+                                      "interrupted")})
+    summary["farfield_p_wave_speed"] = s.get("farfield_p_wave_speed")
+    summary["bimpam"] = {k: b[k] for k in IMPACT_KEYS}
+    summary.update({"results": str(h5), "figures": [str(f) for f in figures]})
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"Block R = {scene.block_radius} m, m = {scene.block_mass} kg, H = {scene.height} m, "
+              f"theta0 = {math.degrees(scene.theta0):g} deg; {s['n_grains']} grains, far field "
+              f"{scene.farfield}, {s['steps']} steps in {s['seconds']:.1f} s")
+        print(f"{'':22}{'DEM-FE':>10}{'BIMPAM':>10}")
+        for k in IMPACT_KEYS:
+            dem, mac = s[k], b[k]
+            cell = [f"{v:10.4g}" if isinstance(v, (int, float)) else f"{'-':>10}" for v in (dem, mac)]
+            print(f"  {k:20}" + "".join(cell))
+        print(f"  results: {h5}")
+    return 130 if s["interrupted"] else 0
+
+
+def _flat(summary: dict, prefix: str = "") -> dict:
+    """A nested summary as flat HDF5 attributes (None as NaN)."""
+    out = {}
+    for k, v in summary.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = float("nan") if v is None else v
+    return out
 
 
 def _stratum(args) -> int:
@@ -242,6 +320,22 @@ def main(argv=None) -> int:
     sw.add_argument("--me", type=float, default=15.0, help="plate-load modulus of the "
                     "Labiouse correlation [MPa]")
     sw.add_argument("--out", required=True, help="output folder")
+    im = sub.add_parser("impact", help="the coupled DEM-far-field impact (the paper's "
+                        "five stages) with BIMPAM beside it")
+    im.add_argument("scene", nargs="?", default=None, help="scene file (TOML); paper values "
+                    "for what it leaves out")
+    im.add_argument("--height", type=float, default=None, help="fall height H [m] (4.9)")
+    im.add_argument("--theta", type=float, default=None, help="inclination theta0 [deg] (0)")
+    im.add_argument("--scale", choices=["demo", "paper"], default="paper",
+                    help="DEM box and far field: the paper's (4 m, L = 6 m) or a small demo")
+    im.add_argument("--farfield", choices=["fe", "fd", "rigid"], default=None,
+                    help="far-field backend, or fixed walls (no absorption)")
+    im.add_argument("--paraview", action="store_true", help="also write grain and force VTU "
+                    "frames every 2 ms")
+    im.add_argument("--json", action="store_true", help="print the summary as JSON")
+    im.add_argument("--quiet", action="store_true", help="no progress bar")
+    im.add_argument("--out", default="results/impact", help="output folder")
+    im.set_defaults(func=_impact)
     b = sub.add_parser("bench", help="run a benchmark of benchmarks/")
     b.add_argument("which", choices=["throughput", "stability"])
     b.add_argument("rest", nargs=argparse.REMAINDER)

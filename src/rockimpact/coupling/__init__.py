@@ -1,1 +1,7 @@
-"""The DEM-far-field interface: wall facets, transfer operators, clocks (issue 6)."""
+"""The DEM-far-field interface: wall facets on the far field's faces, the transfer of
+forces and velocities, the coupled energy ledger."""
+
+from .energy import CoupledEnergy, coupled_energy
+from .wallzone import WallZoneCoupler, interface_triangles
+
+__all__ = ["CoupledEnergy", "WallZoneCoupler", "coupled_energy", "interface_triangles"]

@@ -80,3 +80,48 @@ class FarFieldWriter(Recorder):
 
     def finish(self, snapshot) -> None:
         self.series.close()
+
+
+class GrainWriter(Recorder):
+    """Grains as VTU frames with a PVD index (ParaView), on a trigger: each frame
+    ``grains_NNNN.vtu`` holds the centres with radius [m], velocity [m/s] and speed [m/s]
+    (the velocity field of the paper's Fig. 7); ``forces_NNNN.vtu`` holds the force network,
+    one line per touching pair with its normal force [N]. The PVD index is rewritten after
+    every frame, so an interrupted run leaves a readable series."""
+
+    def __init__(self, folder, trigger: Trigger | None = None):
+        self.trigger = trigger or Every(steps=50)
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.frames: list[tuple[float, str, str]] = []
+
+    def record(self, snapshot) -> None:
+        import numpy as np
+
+        p, c = snapshot.particles, snapshot._sim.contacts
+        k = len(self.frames)
+        grains, forces = f"grains_{k:04d}.vtu", f"forces_{k:04d}.vtu"
+        cells = [("vertex", np.arange(len(p)).reshape(-1, 1))]
+        speed = np.linalg.norm(p.velocity, axis=1)
+        meshio.write(self.folder / grains, meshio.Mesh(
+            p.position, cells, point_data={"radius": p.radius, "velocity": p.velocity,
+                                           "speed": speed}))
+        rows, cols = c.pair_rows(), c.partners
+        normal = p.position[cols] - p.position[rows]
+        length = np.linalg.norm(normal, axis=1)
+        touching = length < p.radius[rows] + p.radius[cols]
+        fn = np.abs(np.einsum("kd,kd->k", c.pair_force[touching, 0:3],
+                              normal[touching] / length[touching, None]))
+        lines = np.column_stack([rows[touching], cols[touching]])
+        meshio.write(self.folder / forces, meshio.Mesh(
+            p.position, [("line", lines)], cell_data={"normal_force": [fn]}))
+        self.frames.append((snapshot.time, grains, forces))
+        self._write_index()
+
+    def _write_index(self) -> None:
+        for part, name in ((1, "grains.pvd"), (2, "forces.pvd")):
+            entries = "\n".join(f'    <DataSet timestep="{frame[0]:.9g}" file="{frame[part]}"/>'
+                                for frame in self.frames)
+            (self.folder / name).write_text(
+                '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+                f"  <Collection>\n{entries}\n  </Collection>\n</VTKFile>\n")

@@ -94,3 +94,51 @@ class EnergyRecorder(Recorder):
         e = snapshot.energy()
         self.table.append(snapshot.time, e.kinetic, e.rotational, e.elastic, e.potential,
                           e.friction, e.damping, e.wall_work, e.error)
+
+
+class ProbeRecorder(Recorder):
+    """Measurement spheres (:func:`~rockimpact.measure.sphere.measure_sphere`) at fixed
+    ``centers`` [m] of ``radius`` [m]: columns t and, for probe k, ``sigma_z_k`` [Pa]
+    (compression negative), ``k_k`` = sigma_x / sigma_z [-], ``coordination_k`` [-] and
+    ``porosity_k`` [-]."""
+
+    def __init__(self, centers, radius: float, trigger: Trigger | None = None):
+        self.trigger = trigger or Every(steps=20)
+        self.centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+        self.radius = float(radius)
+        columns = ["t"]
+        units = {"t": "s"}
+        for k in range(len(self.centers)):
+            for name, unit in (("sigma_z", "Pa"), ("k", "-"), ("coordination", "-"),
+                               ("porosity", "-")):
+                columns.append(f"{name}_{k}")
+                units[f"{name}_{k}"] = unit
+        self.table = Table(tuple(columns), units)
+
+    def record(self, snapshot) -> None:
+        from .sphere import measure_sphere
+
+        row = [snapshot.time]
+        for centre in self.centers:
+            m = measure_sphere(snapshot._sim, centre, self.radius)
+            sz = m.stress[2, 2]
+            row += [sz, m.stress[0, 0] / sz if sz else float("nan"), m.coordination, m.porosity]
+        self.table.append(*row)
+
+
+class CoupledEnergyRecorder(Recorder):
+    """The coupled ledger of grains, block and far field
+    (:class:`~rockimpact.coupling.energy.CoupledEnergy`, plus ``total``) [J]."""
+
+    def __init__(self, trigger: Trigger | None = None):
+        from ..coupling.energy import CoupledEnergy
+
+        self.trigger = trigger or Every(steps=20)
+        names = ("t",) + tuple(CoupledEnergy.__dataclass_fields__) + ("total",)
+        self.table = Table(names, {c: ("s" if c == "t" else "J") for c in names})
+
+    def record(self, snapshot) -> None:
+        from ..coupling.energy import coupled_energy
+
+        e = coupled_energy(snapshot._sim).as_dict()
+        self.table.append(snapshot.time, *(e[c] for c in self.table.columns[1:]))

@@ -1,0 +1,119 @@
+"""The coupled impact's standard figures (PNG): the block's a_z, v_z, u_z against time with
+BIMPAM beside them, its trajectory and load path, the probe stresses, the energy stack."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+G = 9.81
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _times(table):
+    return (table["t"] - table["t"][0]) * 1e3
+
+
+def plot_block(block, bimpam, path, title: str) -> Path:
+    """a_z [g], v_z [m/s], u_z [mm] against t [ms]; trajectory; load path V(H)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    t = _times(block)
+    series = [("az", lambda tb: tb["az"] / G, "$a_z$ [g]"),
+              ("vz", lambda tb: tb["vz"], "$v_z$ [m/s]"),
+              ("uz", lambda tb: (tb["z"][0] - tb["z"]) * 1e3, "$u_z$ [mm]")]
+    for ax, (_, f, label) in zip(axes[0], series):
+        ax.plot(t, f(block), color="C3", label="DEM-FE")
+        if bimpam is not None:
+            ax.plot(_times(bimpam), f(bimpam), color="C0", ls="--", label="BIMPAM")
+        ax.set_xlabel("t [ms]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend()
+    ax = axes[1, 0]
+    ax.plot(block["x"] - block["x"][0], block["z"] - block["z"][0], color="C3")
+    if bimpam is not None:
+        ax.plot(bimpam["x"] - bimpam["x"][0], bimpam["z"] - bimpam["z"][0], color="C0", ls="--")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_title("trajectory")
+    ax.grid(alpha=0.3)
+    ax = axes[1, 1]
+    ax.plot(block["H"] / 1e3, block["V"] / 1e3, color="C3")
+    if bimpam is not None:
+        ax.plot(bimpam["H"] / 1e3, bimpam["V"] / 1e3, color="C0", ls="--")
+    ax.set_xlabel("H [kN]")
+    ax.set_ylabel("V [kN]")
+    ax.set_title("load path")
+    ax.grid(alpha=0.3)
+    ax = axes[1, 2]
+    ax.plot(t, block["ax"] / G, color="C3")
+    if bimpam is not None:
+        ax.plot(_times(bimpam), bimpam["ax"] / G, color="C0", ls="--")
+    ax.set_xlabel("t [ms]")
+    ax.set_ylabel("$a_x$ [g]")
+    ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_probes(probes, n_probes: int, x_over_r, path) -> Path:
+    """sigma_z [kPa] and k = sigma_x / sigma_z of the measurement spheres, coordination of
+    the last (deeper) probe, against time."""
+    plt = _plt()
+    fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 8))
+    t = _times(probes)
+    for k in range(n_probes - 1):
+        label = f"x/R = {x_over_r[k]:.2f}"
+        a1.plot(t, -probes[f"sigma_z_{k}"] / 1e3, label=label)
+        a2.plot(t, probes[f"k_{k}"], label=label)
+    a3.plot(t, probes[f"coordination_{n_probes - 1}"], color="k")
+    a1.set_ylabel(r"$-\sigma_z$ [kPa]")
+    a2.set_ylabel(r"$k = \sigma_x/\sigma_z$")
+    a3.set_ylabel("coordination")
+    a3.set_xlabel("t [ms]")
+    a1.legend(fontsize=8)
+    for ax in (a1, a2, a3):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_energy(energy, e_in: float, path) -> Path:
+    """Where the block's energy went: the ledger's parts, relative to their start, over
+    the block's kinetic energy at impact."""
+    plt = _plt()
+    t = _times(energy)
+    parts = ["kinetic", "rotational", "contact_elastic", "potential", "friction",
+             "contact_damping", "far_field_kinetic", "far_field_strain", "radiated"]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    base = np.zeros(len(energy))
+    for name in parts:
+        v = energy[name] - energy[name][0]
+        if name == "potential":
+            v = v - (energy["far_field_static_work"] - energy["far_field_static_work"][0])
+        ax.plot(t, (base + v) / e_in, lw=1, label=name)
+        base = base + v
+    ax.plot(t, (energy["total"] - energy["total"][0]) / e_in, "k--", lw=1, label="error")
+    ax.set_xlabel("t [ms]")
+    ax.set_ylabel(r"cumulative change / $E_{kin,0}$")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

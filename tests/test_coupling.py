@@ -1,0 +1,156 @@
+"""DEM-far-field coupling: the interface walls, power balance, the coupled energy ledger,
+both far-field backends, and the impact scene's input checks."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rockimpact import ElasticMaterial, LinearCoulomb, ParameterError, ParticleState, Simulation
+from rockimpact.coupling import WallZoneCoupler, coupled_energy, interface_triangles
+from rockimpact.dem.block import sphere_block
+from rockimpact.farfield.absorbing import LysmerKuhlemeyer
+from rockimpact.farfield.mesh import ABSORBING_FACES, build_far_field_mesh
+from rockimpact.farfield.solver import FAR_FIELDS
+
+B, DEPTH, H = 1.0, 0.5, 0.25
+BLOCK_MASS, V0 = 40.0, np.array([1.0, 0.0, -5.0])
+
+
+def _small_scene(scheme="fe", friction=0.0, restitution=1.0, absorbing=False, subcycle=1,
+                 until=0.06):
+    """Three layers of 0.1 m grains on the interface of a one-element-thick far field, hit
+    by a 40 kg sphere at 5.1 m/s; run for ``until`` [s]."""
+    mesh = build_far_field_mesh(B, DEPTH, H, thickness=H)
+    ff = FAR_FIELDS[scheme](mesh, ElasticMaterial(20e6, 0.25, 1700.0),
+                            absorber=LysmerKuhlemeyer() if absorbing else None)
+    if not absorbing:
+        for face in ABSORBING_FACES:
+            ff.fix(face)
+    coupler = WallZoneCoupler(ff, subcycle=subcycle)
+    g = np.arange(9) * 0.105 + 0.08 - 0.5 * B
+    z = np.arange(3) * 0.101 + 0.0505 - DEPTH
+    x = np.stack(np.meshgrid(g, g, z, indexing="ij"), -1).reshape(-1, 3)
+    grains = ParticleState.spheres(x, 0.05, 2690.0, rotation=False)
+    law = LinearCoulomb(kn_over_d=90e6, friction=friction, restitution=restitution)
+    block = sphere_block(0.15, BLOCK_MASS, (0.0, 0.0, z[-1] + 0.2 + 1e-3), V0)
+    sim = Simulation(grains, law, block=block, farfield=ff, coupler=coupler, safety=0.2,
+                     max_initial_overlap=0.02)
+    return sim, coupler
+
+
+def _e_kin0():
+    return 0.5 * BLOCK_MASS * float(V0 @ V0)
+
+
+def test_interface_walls_cover_the_dem_box_and_face_the_grains():
+    mesh = build_far_field_mesh(B, DEPTH, H, thickness=H)
+    nodes, tris = interface_triangles(mesh)
+    x = mesh.mesh.p.T[nodes]
+    cross = np.cross(x[tris[:, 1]] - x[tris[:, 0]], x[tris[:, 2]] - x[tris[:, 0]])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    assert area.sum() == pytest.approx(B * B + 4 * B * DEPTH)  # bottom and four sides
+    centre = x[tris].mean(axis=1)
+    inward = np.array([0.0, 0.0, -0.5 * DEPTH]) - centre  # towards the box's middle
+    assert np.all(np.einsum("kd,kd->k", cross, inward) > 0)
+
+
+class _Recording(WallZoneCoupler):
+    """Keeps, each step, the grains' power from the facet kernel and the power that the
+    sent nodal forces deliver at the velocities the grains saw."""
+
+    def advance(self, sim, dt):
+        self.pairs = getattr(self, "pairs", [])
+        sent = -float(np.sum(self.wall.vertex_force * self.wall.vertex_velocity))
+        self.pairs.append((self.wall.power, sent))
+        super().advance(sim, dt)
+
+
+def test_power_sent_equals_power_received_each_step_and_the_works_cancel():
+    mesh = build_far_field_mesh(B, DEPTH, H, thickness=H)
+    ff = FAR_FIELDS["fe"](mesh, ElasticMaterial(20e6, 0.25, 1700.0))
+    for face in ABSORBING_FACES:
+        ff.fix(face)
+    coupler = _Recording(ff)
+    sim0, _ = _small_scene()
+    sim = Simulation(sim0.particles.copy(), sim0.law, block=sphere_block(
+        0.15, BLOCK_MASS, sim0.block.position.copy(), V0), farfield=ff, coupler=coupler,
+        safety=0.2, max_initial_overlap=0.02)
+    sim.run(until=0.03)
+    pairs = np.array(coupler.pairs)
+    scale = np.abs(pairs).max()
+    assert scale > 0
+    assert np.abs(pairs[:, 0] - pairs[:, 1]).max() < 1e-12 * scale
+    e = coupled_energy(sim)
+    # work of the walls on the grains and of the grains on the far field: equal and
+    # opposite, up to the half step by which their trapezoids are staggered
+    assert abs(e.interface_dem + e.interface_far_field) < 5e-3 * abs(e.interface_dem)
+    assert abs(e.interface_dem) > 0.05 * _e_kin0()
+
+
+def test_coupled_energy_is_conserved_without_friction_or_dashpots():
+    sim, _ = _small_scene()
+    start = coupled_energy(sim).total
+    sim.run(until=0.06)
+    e = coupled_energy(sim)
+    assert e.far_field_kinetic + e.far_field_strain > 0.05 * _e_kin0()  # the far field took part
+    assert abs(e.total - start) < 5e-3 * _e_kin0()
+
+
+@pytest.mark.parametrize("subcycle", [1, 4])
+def test_coupled_ledger_closes_with_friction_and_dashpots(subcycle):
+    sim, _ = _small_scene(friction=0.35, restitution=0.5, absorbing=True, subcycle=subcycle)
+    start = coupled_energy(sim).total
+    sim.run(until=0.06)
+    e = coupled_energy(sim)
+    assert e.radiated > 0.05 * _e_kin0() and e.friction > 0
+    assert abs(e.total - start) < 2e-2 * _e_kin0()
+
+
+def test_fe_and_fd_far_fields_give_the_same_block_response():
+    """The two backends differ in their element operator only. Here the far field (one
+    element, 20 MPa) carries most of the compliance, the severest case for their difference:
+    the block's penetration agrees within 10 % (6.4 % measured; on the demo scene, where the
+    grains carry it, see docs/impact.rst)."""
+    out = {}
+    for scheme in ("fe", "fd"):
+        sim, _ = _small_scene(scheme=scheme)
+        lowest = math.inf
+        for _ in range(30):
+            sim.run(until=sim.time + 0.002)
+            lowest = min(lowest, sim.block.position[2])
+        out[scheme] = (lowest, sim.block.velocity[2])
+    z0 = _small_scene()[0].block.position[2]
+    assert (z0 - out["fd"][0]) == pytest.approx(z0 - out["fe"][0], rel=0.1)
+    assert out["fd"][1] > 0 and out["fe"][1] > 0  # both rebound
+
+
+def test_subcycle_must_be_a_whole_number():
+    mesh = build_far_field_mesh(B, DEPTH, H, thickness=H)
+    ff = FAR_FIELDS["fe"](mesh, ElasticMaterial(20e6, 0.25, 1700.0))
+    with pytest.raises(ParameterError, match=r"subcycle must be a whole number"):
+        WallZoneCoupler(ff, subcycle=0)
+
+
+def test_impact_scene_files_and_bad_input(tmp_path):
+    from rockimpact.scenes.impact import ImpactScene
+
+    scene = ImpactScene(theta0=math.radians(30.0))
+    path = tmp_path / "s.toml"
+    path.write_text(scene.to_toml())
+    assert "theta0 = 30" in path.read_text()
+    again = ImpactScene.from_toml(path)
+    assert again == scene
+    (tmp_path / "bad.toml").write_text("height = 4.9\nblock_radus = 0.45\n")
+    with pytest.raises(ParameterError, match=r"unknown scene key\(s\) \['block_radus'\]"):
+        ImpactScene.from_toml(tmp_path / "bad.toml")
+    with pytest.raises(ParameterError, match=r"wider than the DEM box \(dem_width 0.8 m\)"):
+        ImpactScene(dem_width=0.8)
+    with pytest.raises(ParameterError, match=r"thinner than one element \(element_size 0.5 m\)"):
+        ImpactScene(thickness=0.25)
+    with pytest.raises(ParameterError, match=r"height must be positive.*\[m\]"):
+        ImpactScene(height=-1.0)
+    with pytest.raises(ParameterError, match=r"farfield must be 'fe', 'fd' or 'rigid'"):
+        ImpactScene(farfield="bem")
+    demo = ImpactScene.from_dict({"scale": "demo", "theta0": 20.0})
+    assert demo.dem_width == 2.0 and demo.theta0 == pytest.approx(math.radians(20.0))
