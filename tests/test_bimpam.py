@@ -229,3 +229,10 @@ def test_unloading_stiffness_leaves_the_loading_branch_alone():
     k = int(np.argmax(base.table["az"]))     # loading up to the peak is identical
     np.testing.assert_allclose(stiff.table["az"][:k], base.table["az"][:k], rtol=1e-12)
     assert stiff.summary["e_z"] < base.summary["e_z"]  # a stiffer unloading returns less
+
+
+def test_labiouse_modulus_inverts_the_peak_force():
+    from rockimpact.macro.sweep import labiouse_modulus, labiouse_peak_force
+
+    f = labiouse_peak_force(4.9, 850.0, 0.45, 15e6)
+    assert labiouse_modulus(float(f), 4.9, 850.0, 0.45) == pytest.approx(15e6, rel=1e-12)

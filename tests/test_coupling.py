@@ -154,3 +154,101 @@ def test_impact_scene_files_and_bad_input(tmp_path):
         ImpactScene(farfield="bem")
     demo = ImpactScene.from_dict({"scale": "demo", "theta0": 20.0})
     assert demo.dem_width == 2.0 and demo.theta0 == pytest.approx(math.radians(20.0))
+
+
+SMALL_SCENE = """
+height = 1.0
+theta0 = 20.0
+block_radius = 0.2
+block_mass = 60.0
+dem_width = 1.0
+dem_depth = 0.5
+thickness = 0.5
+element_size = 0.5
+equilibrium_time = 0.01
+max_time = 0.03
+"""
+
+
+@pytest.fixture(scope="module")
+def small_impact(tmp_path_factory):
+    """The impact command on a 1 m x 1 m x 0.5 m stratum of the paper's grains (about 600)
+    in a 0.5 m far field, a 60 kg block from 1 m at 20 degrees."""
+    import json
+    import os
+
+    from rockimpact.cli import main
+
+    folder = tmp_path_factory.mktemp("impact")
+    old = os.environ.get("ROCKIMPACT_CACHE")
+    os.environ["ROCKIMPACT_CACHE"] = str(folder / "cache")
+    (folder / "scene.toml").write_text(SMALL_SCENE)
+    out = {}
+    try:
+        for ff in ("fe", "rigid"):
+            import contextlib
+            import io
+
+            buffer = io.StringIO()
+            with contextlib.redirect_stdout(buffer):
+                code = main(["impact", str(folder / "scene.toml"), "--farfield", ff, "--json",
+                             "--quiet", "--out", str(folder / ff)])
+            out[ff] = (code, json.loads(buffer.getvalue()))
+    finally:
+        if old is None:
+            os.environ.pop("ROCKIMPACT_CACHE")
+        else:
+            os.environ["ROCKIMPACT_CACHE"] = old
+    return folder, out
+
+
+def test_impact_command_writes_results_figures_and_closes_its_ledger(small_impact):
+    from rockimpact.io.results import read_results
+
+    folder, out = small_impact
+    code, s = out["fe"]
+    assert code == 0
+    keys = {"a_z_peak_g", "t_az_peak", "a_x_peak_g", "u_z_max", "e_z", "e_x", "contact_duration",
+            "energy_error", "n_grains", "steps", "seconds", "bimpam", "stratum_p_wave_speed"}
+    assert keys <= s.keys() and s["farfield"] == "fe"
+    assert s["a_z_peak_g"] > 5 and s["u_z_max"] > 0.005 and s["a_x_peak_g"] > 0
+    assert abs(s["energy_error"]) < 0.02
+    r = read_results(folder / "fe" / "impact.h5")
+    assert {"block", "energy", "probes", "bimpam"} <= r.keys()
+    assert r["scene"]["theta0"] == pytest.approx(math.radians(20.0)) and r["attrs"]["seed"] == 1
+    energy = r["energy"]
+    assert energy["radiated"][-1] > 0  # the far field's dashpots took energy away
+    for name in ("impact_block.png", "impact_energy.png", "scene.toml"):
+        assert (folder / "fe" / name).exists()
+
+
+def test_rigid_far_field_radiates_nothing(small_impact):
+    from rockimpact.io.results import read_results
+
+    folder, out = small_impact
+    code, s = out["rigid"]
+    assert code == 0 and s["farfield"] == "rigid"
+    energy = read_results(folder / "rigid" / "impact.h5")["energy"]
+    assert np.all(energy["radiated"] == 0) and abs(s["energy_error"]) < 0.02
+
+
+def test_an_interrupted_impact_keeps_what_it_computed(small_impact, monkeypatch):
+    from rockimpact.roles import Operation
+    from rockimpact.scenes import impact as im
+    from rockimpact.triggers import At
+
+    folder, _ = small_impact
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(folder / "cache"))
+    scene = im.ImpactScene.from_toml(folder / "scene.toml")
+    prepared = im.prepare(scene)
+
+    class CtrlC(Operation):
+        trigger = At(step=prepared.sim.step + 40)
+
+        def apply(self, sim):
+            raise KeyboardInterrupt
+
+    prepared.sim.operations.append(CtrlC())
+    result = im.run(scene, prepared=prepared)
+    assert result.interrupted and 35 <= len(result.tables["block"]) <= 41
+    assert result.summary["interrupted"] is True

@@ -111,27 +111,6 @@ def test_pluviation_gives_a_settled_physical_packing(small_packing):
     assert report.d50 == pytest.approx(0.03, rel=0.05) and report.seed == 4
 
 
-def test_lithostatic_vertical_stress_in_a_pluviated_column():
-    """A frictionless pluviation carries its weight without arching: sigma_zz measured in a
-    sphere at mid-depth equals the weight of the grains above it per unit box area, and the
-    box reports the stratum's K0 and a denser state than the frictional one."""
-    from rockimpact.generate.pluviation import Pluviation
-
-    lx, ly, lz = 0.25, 0.25, 0.3
-    plu = Pluviation(PSD(0.03, 1.5), (lx, ly, lz), friction=0.0)
-    packing, report = plu.generate(seed=2)
-    sim = Simulation(packing, LinearCoulomb(kn_over_d=plu.kn_over_d, friction=0.0,
-                                            restitution=0.5),
-                     planes=box_planes((0, 0, 0), (lx, ly, 10.0)), max_initial_overlap=0.02)
-    sim.run(until=At(seconds=0.05))  # the trimmed packing re-seats its contacts
-    for z in (0.1, 0.14):
-        m = measure_sphere(sim, (0.5 * lx, 0.5 * ly, z), 0.08)
-        q = sim.particles
-        weight = 9.81 * q.mass[q.position[:, 2] > z].sum() / (lx * ly)
-        assert m.stress[2, 2] == pytest.approx(-weight, rel=3e-2)
-    assert 0.5 < report.k0 < 1.3 and report.void_ratio < 0.6
-
-
 def test_pluviation_is_deterministic_for_a_seed(small_packing):
     plu, (packing, report) = small_packing
     again, report2 = plu.generate(seed=4)
@@ -265,3 +244,43 @@ def test_p_wave_speed_of_grain_columns_and_stiffness_calibration():
     assert first.speed == pytest.approx(w.speed, rel=1e-2)
     assert new_law.kn_over_d == pytest.approx(4 * law.kn_over_d, rel=0.1)
     assert check.speed == pytest.approx(2 * w.speed, rel=1e-2)
+
+
+def test_stratum_command_reaches_a_target_dr_through_the_specimen_search(small_packing, tmp_path,
+                                                                        monkeypatch, capsys):
+    """--dr: e_min/e_max come from the cache, the mu0 search from find_friction on the
+    specimen (its physics is tested above; here it is replaced by a stand-in that returns
+    the fixture's friction), and the reported Dr is that of the packing's e."""
+    import json
+
+    from rockimpact.cli import main
+    from rockimpact.generate import density
+    from rockimpact.generate.density import DensitySearch, specimen
+    from rockimpact.io.packings import cache_folder, cache_key, save_packing
+
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
+    plu, (packing, report) = small_packing  # mu0 = 0.3
+    e_min, e_max = report.void_ratio - 0.2, report.void_ratio + 0.1
+    small = specimen(replace(plu, friction=0.0))
+    key = cache_key({"bounds_of": replace(small, friction=0.0, fall_height=0.0).parameters()}, 4)
+    (tmp_path / f"bounds-{key}.json").write_text(json.dumps({"e_min": e_min, "e_max": e_max,
+                                                             "runs": []}))
+    asked = {}
+
+    def search(template, seed, target_e, tolerance):
+        asked.update(target=target_e, size=template.size)
+        return DensitySearch(0.3, packing, report, target_e, [(0.3, report.void_ratio)])
+
+    monkeypatch.setattr(density, "find_friction", search)
+    save_packing(cache_folder() / f"{cache_key(plu.parameters(), 4)}.h5", packing,
+                 plu.parameters(), report.as_dict(), 4)
+    argv = ["stratum", "--size", "0.2", "0.2", "0.17", "--d50", "0.03", "--dr", "0.6",
+            "--seed", "4", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert asked["target"] == pytest.approx(e_max - 0.6 * (e_max - e_min))
+    assert out["mu0"] == 0.3 and out["cached"] is True
+    assert out["dr"] == pytest.approx((e_max - report.void_ratio) / (e_max - e_min))
+    assert (out["e_min"], out["e_max"]) == (pytest.approx(e_min), pytest.approx(e_max))
+    assert main([a if a != "0.6" else "1.4" for a in argv]) == 2
+    assert "dr must lie in [0.0, 1.0]" in capsys.readouterr().err

@@ -97,6 +97,7 @@ def _impact(args) -> int:
                                       "impedance_choice", "stratum_p_wave_speed",
                                       "interrupted")})
     summary["farfield_p_wave_speed"] = s.get("farfield_p_wave_speed")
+    summary["labiouse_me"] = s["labiouse_me"]
     summary["bimpam"] = {k: b[k] for k in IMPACT_KEYS}
     summary.update({"results": str(h5), "figures": [str(f) for f in figures]})
     if args.json:

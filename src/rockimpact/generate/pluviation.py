@@ -259,9 +259,11 @@ class Pluviation(Generator):
         a = 1.02 * self.psd.d_max
         row, layer_height = a * math.sqrt(3.0) / 2.0, a * math.sqrt(2.0 / 3.0)
         shift = np.array([0.5 * a, a / (2.0 * math.sqrt(3.0))])  # B layers over A's hollows
-        nx = int((lx - a - shift[0]) // a) + 1
-        ny = int((ly - a - shift[1]) // row) + 1
-        if lx < a + shift[0] or ly < a + shift[1] or nx < 1 or ny < 1:
+        # the lattice spans nx a in x (odd rows and B layers shifted by a/2) and
+        # (ny - 1) row + shift_y in y; half a spacing stays free next to every wall
+        nx = int((lx - a) // a)
+        ny = int((ly - a - shift[1]) // row) + 1 if ly >= a + shift[1] else 0
+        if nx < 1 or ny < 1:
             raise ParameterError(f"the box ({lx:g} m x {ly:g} m) is too small for grains of "
                                  f"{self.psd.d_max:g} m")
         ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")

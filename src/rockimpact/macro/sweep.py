@@ -27,6 +27,14 @@ def labiouse_peak_force(height, mass: float, radius: float, plate_modulus: float
     return 1e3 * 1.765 * (plate_modulus / 1e3) ** 0.4 * radius ** 0.2 * (weight_kn * h) ** 0.6
 
 
+def labiouse_modulus(peak_force: float, height: float, mass: float, radius: float) -> float:
+    """The plate-load modulus M_E [Pa] for which :func:`labiouse_peak_force` gives
+    ``peak_force`` [N] (the inverse of F = 1.765 M_E^0.4 R^0.2 (m g H)^0.6)."""
+    weight_kn = mass * G / 1e3
+    ratio = (peak_force / 1e3) / (1.765 * radius ** 0.2 * (weight_kn * height) ** 0.6)
+    return 1e3 * ratio ** (1.0 / 0.4)
+
+
 def run(model: BIMPAM, heights, thetas) -> list[dict]:
     """One summary row per (height [m], theta0 [rad]) pair (batch solve). theta0 = 0 is
     always included: the vertical impact normalises Fig. 12 and makes Fig. 6."""

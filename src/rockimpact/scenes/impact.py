@@ -294,7 +294,11 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
         from ..farfield.absorbing import LysmerKuhlemeyer
         from ..farfield.geostatic import switch_to_absorbing
 
-        switch_to_absorbing(sim.farfield, state, LysmerKuhlemeyer())
+        # the supports now also carry the grains' weight and the strain of stage iii: the
+        # reactions to apply are those of this state, K u - f_static at the fixed dofs
+        ff = sim.farfield
+        state.reactions = np.where(ff.fixed, ff.internal_force() - ff.f_static, 0.0)
+        switch_to_absorbing(ff, state, LysmerKuhlemeyer())
     sim.law = scene.law
     sim.refresh()
     # v. the block, lowered onto the first grain it meets at the impact point
@@ -403,6 +407,8 @@ def summarize(prepared: Prepared, block, energy, z0: float, v0, e_start: float) 
     rot = 0.4 * b.mass * b.radius**2 * 0.5 * spin**2
     last = {c: float(energy[c][-1]) for c in energy.columns} if len(energy) else {}
     ff = sim.farfield
+    from ..macro.sweep import labiouse_modulus
+
     out = {
         "a_z_peak_g": float(az[kz] / G), "t_az_peak": float(t[kz]),
         "a_x_peak_g": float(abs(ax[kx]) / G), "t_ax_peak": float(t[kx]),
@@ -414,6 +420,7 @@ def summarize(prepared: Prepared, block, energy, z0: float, v0, e_start: float) 
         "rot_energy_ratio": float(rot.max() / e_in),
         "contact_duration": float(t[touching[-1]]) if touching.size else 0.0,
         "e_kin_in": e_in,
+        "labiouse_me": labiouse_modulus(b.mass * float(az[kz]), scene.height, b.mass, b.radius),
         "energy_error": (last["total"] - e_start) / e_in if last else 0.0,
         "energy": {k: v for k, v in last.items() if k != "t"},
         "n_grains": len(sim.particles), "steps": sim.step, "dt": sim.dt,
