@@ -1,5 +1,5 @@
-"""Granular strata: grain-size distributions, pluviation, density control (issue 3;
-wave-speed calibration comes next)."""
+"""Granular strata: grain-size distributions, pluviation, density control (the wave speed
+and its calibration are in :mod:`rockimpact.measure.waves`)."""
 
 from .density import DensityBounds, DensitySearch, density_bounds, find_friction, relative_density
 from .pluviation import Pluviation, PluviationReport, SettlingError

@@ -40,7 +40,8 @@ class DensityBounds:
     ----------
     e_min, e_max : float
         Densest and loosest void ratios of the series [-].
-    runs : list of (friction [-], fall height [m], PluviationReport)
+    runs : list
+        (mu0 [-], fall height [m], PluviationReport) of each pluviation.
     """
 
     e_min: float
