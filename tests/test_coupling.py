@@ -152,6 +152,10 @@ def test_impact_scene_files_and_bad_input(tmp_path):
         ImpactScene(height=-1.0)
     with pytest.raises(ParameterError, match=r"farfield must be 'fe', 'fd' or 'rigid'"):
         ImpactScene(farfield="bem")
+    with pytest.raises(ParameterError, match=r"element_size 0.3 m must divide dem_width 4 \[m\]"):
+        ImpactScene(element_size=0.3)
+    with pytest.raises(ParameterError, match=r"scale must be one of \['demo', 'paper'\]"):
+        ImpactScene.from_dict({"scale": "huge"})
     demo = ImpactScene.from_dict({"scale": "demo", "theta0": 20.0})
     assert demo.dem_width == 2.0 and demo.theta0 == pytest.approx(math.radians(20.0))
 

@@ -64,7 +64,8 @@ def _impact(args) -> int:
     if args.scene:
         with open(args.scene, "rb") as f:
             data = tomllib.load(f)
-    data.setdefault("scale", args.scale)
+    if args.scale is not None:  # the command line wins over the file
+        data["scale"] = args.scale
     overrides = {k: v for k, v in (("height", args.height), ("farfield", args.farfield))
                  if v is not None}
     if args.theta is not None:
@@ -137,12 +138,12 @@ def _stratum(args) -> int:
     import time
 
     start = time.perf_counter()
-    plu = Pluviation(PSD(args.d50, args.cu), tuple(args.size), friction=args.mu0,
+    if args.dr is not None and args.mu0 is not None:
+        raise ParameterError("give either --mu0 or --dr, not both")
+    plu = Pluviation(PSD(args.d50, args.cu), tuple(args.size), friction=args.mu0 or 0.0,
                      fall_height=args.fall_height)
     bounds = None
     if args.dr is not None:
-        if args.mu0:
-            raise ParameterError("give either --mu0 or --dr, not both")
         mu0, bounds, _ = friction_for_dr(plu, args.seed, args.dr)
         plu = replace(plu, friction=mu0)
     packing, report, cached = cached_packing(plu, args.seed, progress=not args.json)
@@ -277,7 +278,7 @@ def main(argv=None) -> int:
                     help="box [m]")
     st.add_argument("--d50", type=float, default=0.09, help="median diameter [m]")
     st.add_argument("--cu", type=float, default=1.5, help="D60/D10 [-]")
-    st.add_argument("--mu0", type=float, default=0.0, help="deposition friction [-]")
+    st.add_argument("--mu0", type=float, default=None, help="deposition friction [-] (0)")
     st.add_argument("--fall-height", type=float, default=0.2, help="fall of the rain [m]")
     st.add_argument("--dr", type=float, default=None, help="target relative density [-]: mu0 is searched on a small specimen "
                     "(e_min, e_max cached), then the box is pluviated once")
@@ -327,8 +328,9 @@ def main(argv=None) -> int:
                     "for what it leaves out")
     im.add_argument("--height", type=float, default=None, help="fall height H [m] (4.9)")
     im.add_argument("--theta", type=float, default=None, help="inclination theta0 [deg] (0)")
-    im.add_argument("--scale", choices=["demo", "paper"], default="paper",
-                    help="DEM box and far field: the paper's (4 m, L = 6 m) or a small demo")
+    im.add_argument("--scale", choices=["demo", "paper"], default=None,
+                    help="DEM box and far field: the paper's (4 m, L = 6 m; the default) or a "
+                    "small demo; overrides the file's")
     im.add_argument("--farfield", choices=["fe", "fd", "rigid"], default=None,
                     help="far-field backend, or fixed walls (no absorption)")
     im.add_argument("--paraview", action="store_true", help="also write grain and force VTU "

@@ -163,6 +163,16 @@ class ImpactScene:
                                  f"one element (element_size {self.element_size:g} m)")
         if int(self.subcycle) != self.subcycle or self.subcycle < 1:
             raise ParameterError(f"subcycle must be a whole number >= 1, got {self.subcycle!r}")
+        if int(self.sample_every) != self.sample_every or self.sample_every < 1:
+            raise ParameterError(f"sample_every must be a whole number >= 1, got "
+                                 f"{self.sample_every!r} [steps]")
+        if self.farfield != "rigid":
+            h = self.element_size
+            for name in ("dem_width", "dem_depth", "thickness"):
+                n = getattr(self, name) / h
+                if abs(n - round(n)) > 1e-9 * max(1.0, n):
+                    raise ParameterError(f"element_size {h:g} m must divide {name} "
+                                         f"{getattr(self, name):g} [m]")
 
     # ------------------------------------------------------------ scene files
     @classmethod
@@ -179,7 +189,10 @@ class ImpactScene:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ParameterError(f"unknown scene key(s) {unknown}; known: {sorted(known)}")
-        values = dict(SCALES[data.get("scale", "paper")])
+        scale = data.get("scale", "paper")
+        if scale not in SCALES:
+            raise ParameterError(f"scale must be one of {sorted(SCALES)}, got {scale!r}")
+        values = dict(SCALES[scale])
         values.update({k: v for k, v in data.items() if k != "scale"})
         values.update(overrides)
         if "theta0" in data and "theta0" not in overrides:
@@ -239,7 +252,8 @@ def stratum_impedance(scene: ImpactScene, packing, report: dict) -> dict:
     from ..measure.waves import p_wave_speed
 
     plu = scene.pluviation()
-    path = cache_folder() / f"wave-{cache_key(plu.parameters(), scene.seed)}.json"
+    key = cache_key({"packing": plu.parameters(), "law": str(scene.law)}, scene.seed)
+    path = cache_folder() / f"wave-{key}.json"
     if path.exists():
         speed = json.loads(path.read_text())["speed"]
     else:
@@ -289,6 +303,8 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
     stages["equilibrium_seconds"] = _time.perf_counter() - t0
     stages["equilibrium_kinetic_per_grain"] = float(
         0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
+    if sim.farfield is not None:
+        stages["equilibrium_far_field_kinetic"] = sim.farfield.energy().kinetic
     # iv. dashpots, pinned edges, friction mu, no contact dashpots
     if state is not None:
         from ..farfield.absorbing import LysmerKuhlemeyer
@@ -415,7 +431,7 @@ def summarize(prepared: Prepared, block, energy, z0: float, v0, e_start: float) 
         "u_z_max": float(z0 - block["z"].min()) if len(block) else 0.0,
         "u_x_final": float(b.position[0]), "v_x_final": float(b.velocity[0]),
         "v_z_final": float(b.velocity[2]),
-        "e_z": abs(float(b.velocity[2]) / v0[2]) if v0[2] else None,
+        "e_z": abs(float(b.velocity[2]) / v0[2]) if abs(v0[2]) > 1e-12 * np.linalg.norm(v0) else None,
         "e_x": abs(float(b.velocity[0]) / v0[0]) if abs(v0[0]) > 1e-12 else None,
         "rot_energy_ratio": float(rot.max() / e_in),
         "contact_duration": float(t[touching[-1]]) if touching.size else 0.0,
