@@ -256,3 +256,16 @@ def test_an_interrupted_impact_keeps_what_it_computed(small_impact, monkeypatch)
     result = im.run(scene, prepared=prepared)
     assert result.interrupted and 35 <= len(result.tables["block"]) <= 41
     assert result.summary["interrupted"] is True
+
+
+@pytest.mark.validation
+def test_fe_and_fd_agree_on_the_demo_scene():
+    """On the demo scene (12,750 grains, 272 elements), where the grains carry the
+    compliance, the two far-field backends give the same block response: a_z,peak within
+    3 % and u_z,max within 1 % (measured: 1.2 % and 0.1 %)."""
+    from rockimpact.scenes.impact import SCALES, ImpactScene, run
+
+    out = {ff: run(ImpactScene(**SCALES["demo"], farfield=ff)).summary for ff in ("fe", "fd")}
+    assert out["fd"]["a_z_peak_g"] == pytest.approx(out["fe"]["a_z_peak_g"], rel=3e-2)
+    assert out["fd"]["u_z_max"] == pytest.approx(out["fe"]["u_z_max"], rel=1e-2)
+    assert abs(out["fd"]["energy_error"]) < 0.02 and abs(out["fe"]["energy_error"]) < 0.02
