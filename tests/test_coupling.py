@@ -269,3 +269,32 @@ def test_fe_and_fd_agree_on_the_demo_scene():
     assert out["fd"]["a_z_peak_g"] == pytest.approx(out["fe"]["a_z_peak_g"], rel=3e-2)
     assert out["fd"]["u_z_max"] == pytest.approx(out["fe"]["u_z_max"], rel=1e-2)
     assert abs(out["fd"]["energy_error"]) < 0.02 and abs(out["fe"]["energy_error"]) < 0.02
+
+
+@pytest.mark.validation
+def test_the_impact_wave_front_travels_at_the_measured_p_wave_speed():
+    """Demo scene: the first stress change (5 % of its peak) in small spheres on the axis
+    under the block, 0.3 to 1.1 m deep, arrives later with depth at the stratum's P-wave
+    speed measured by the floor pulse (the fitted front speed within 10 %; measured 199
+    against 192 m/s), and at each sphere about when (depth - sphere radius) / c predicts."""
+    from rockimpact.measure.recorders import ProbeRecorder
+    from rockimpact.scenes import impact as im
+    from rockimpact.triggers import At, Every
+
+    prepared = im.prepare(im.ImpactScene(**im.SCALES["demo"]))
+    sim = prepared.sim
+    surface = sim.block.position[2] - prepared.scene.block_radius
+    depths, radius = np.array([0.3, 0.5, 0.7, 0.9, 1.1]), 0.12
+    probes = ProbeRecorder([(0.0, 0.0, surface - d) for d in depths], radius, Every(steps=1))
+    sim.recorders.append(probes)
+    t0 = sim.time
+    sim.run(until=At(seconds=t0 + 0.012))
+    t = probes.table["t"] - t0
+    arrivals = []
+    for k in range(len(depths)):
+        change = np.abs(probes.table[f"sigma_z_{k}"] - probes.table[f"sigma_z_{k}"][0])
+        arrivals.append(t[np.argmax(change > 0.05 * change.max())])
+    c = prepared.impedance["stratum_p_wave_speed"]
+    front = 1.0 / np.polyfit(depths, arrivals, 1)[0]
+    assert front == pytest.approx(c, rel=0.1)
+    assert np.abs(np.array(arrivals) - (depths - radius) / c).max() < 0.6e-3
