@@ -33,6 +33,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/dem_throughput.py --json
 	$(PY) benchmarks/dem_stability.py --json
 	$(PY) benchmarks/bimpam.py --json
+	$(PY) benchmarks/strata.py --json
 
 clean:
 	rm -rf $(VENV) docs/_build docs/auto_examples results
