@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..coupling.energy import CoupledEnergy, coupled_energy
 from ..roles import Recorder
 from ..triggers import Every, Trigger
+from .sphere import measure_spheres
 
 #: Block table: time [s], position [m], velocity [m/s], acceleration from the soil's
 #: action F/m [m/s2] (what an embedded accelerometer reads: gravity excluded), rotation
@@ -116,11 +118,8 @@ class ProbeRecorder(Recorder):
         self.table = Table(tuple(columns), units)
 
     def record(self, snapshot) -> None:
-        from .sphere import measure_sphere
-
         row = [snapshot.time]
-        for centre in self.centers:
-            m = measure_sphere(snapshot._sim, centre, self.radius)
+        for m in measure_spheres(snapshot._sim, self.centers, self.radius):
             sz = m.stress[2, 2]
             row += [sz, m.stress[0, 0] / sz if sz else float("nan"), m.coordination, m.porosity]
         self.table.append(*row)
@@ -131,14 +130,10 @@ class CoupledEnergyRecorder(Recorder):
     (:class:`~rockimpact.coupling.energy.CoupledEnergy`, plus ``total``) [J]."""
 
     def __init__(self, trigger: Trigger | None = None):
-        from ..coupling.energy import CoupledEnergy
-
         self.trigger = trigger or Every(steps=20)
         names = ("t",) + tuple(CoupledEnergy.__dataclass_fields__) + ("total",)
         self.table = Table(names, {c: ("s" if c == "t" else "J") for c in names})
 
     def record(self, snapshot) -> None:
-        from ..coupling.energy import coupled_energy
-
         e = coupled_energy(snapshot._sim).as_dict()
         self.table.append(snapshot.time, *(e[c] for c in self.table.columns[1:]))

@@ -8,8 +8,8 @@ as in the far field (Love-Weber, with the kinetic part; e.g. Christoffersen et a
 f_c,p is the force of contact c on grain p, x_c its contact point, v' the velocity relative
 to the sphere's mean. Each grain-grain contact counts once for each of its grains inside,
 so a contact with both grains inside gives its full branch term (x_j - x_i) (x) f. Only
-grain-grain contacts are counted: place spheres inside the granular mass (walls and the
-block are added with the impact scene). Porosity uses the exact volume of each grain inside
+grain-grain contacts are counted: place spheres inside the granular mass (a sphere that
+reaches a wall or the block misses their contacts). Porosity uses the exact volume of each grain inside
 the sphere (sphere-sphere lens); coordination is the mean number of contacts of the grains
 whose centres are inside.
 """
@@ -68,14 +68,23 @@ def lens_volume(d, r_big, r_small):
 def measure_sphere(sim, center, radius: float) -> SphereMeasurement:
     """Stress, porosity and coordination in the sphere of ``center`` [m] and ``radius`` [m]
     of the simulation's current state."""
-    check_positive("radius", radius, "m")
-    center = np.asarray(center, dtype=float).reshape(3)
-    p, c = sim.particles, sim.contacts
-    volume = 4.0 / 3.0 * math.pi * radius**3
-    dist = np.linalg.norm(p.position - center, axis=1)
-    inside = dist < radius
-    solid = float(np.sum(lens_volume(dist, radius, p.radius)))
+    return measure_spheres(sim, [center], radius)[0]
 
+
+def measure_spheres(sim, centers, radius: float) -> list[SphereMeasurement]:
+    """:func:`measure_sphere` for each of ``centers`` (k, 3) [m], all of ``radius`` [m]: the
+    contact geometry of the packing is computed once for all of them."""
+    check_positive("radius", radius, "m")
+    p = sim.particles
+    rows, cols, arm_i, arm_j, force, count = _contact_arms(sim)
+    return [_in_sphere(p, np.asarray(c, dtype=float).reshape(3), radius, rows, cols, arm_i,
+                       arm_j, force, count) for c in centers]
+
+
+def _contact_arms(sim):
+    """Touching grain pairs (rows, cols), their arms x_c - x_i and x_c - x_j [m], the force
+    on the row grain [N], and every grain's contact count."""
+    p, c = sim.particles, sim.contacts
     rows, cols = c.pair_rows(), c.partners
     branch = p.position[cols] - p.position[rows]
     length = np.linalg.norm(branch, axis=1)
@@ -86,17 +95,24 @@ def measure_sphere(sim, center, radius: float) -> SphereMeasurement:
     delta = p.radius[rows] + p.radius[cols] - length
     arm_i = (p.radius[rows] - 0.5 * delta)[:, None] * normal  # x_c - x_i
     arm_j = arm_i - branch  # x_c - x_j
-    s = np.zeros((3, 3))
+    count = np.bincount(rows, minlength=len(p)) + np.bincount(cols, minlength=len(p))
+    return rows, cols, arm_i, arm_j, force, count
+
+
+def _in_sphere(p, center, radius, rows, cols, arm_i, arm_j, force, count) -> SphereMeasurement:
+    volume = 4.0 / 3.0 * math.pi * radius**3
+    dist = np.linalg.norm(p.position - center, axis=1)
+    inside = dist < radius
+    solid = float(np.sum(lens_volume(dist, radius, p.radius)))
     w_i, w_j = inside[rows], inside[cols]
-    s += np.einsum("k,ka,kb->ab", w_i.astype(float), arm_i, force)
-    s += np.einsum("k,ka,kb->ab", w_j.astype(float), arm_j, -force)
+    s = np.einsum("ka,kb->ab", arm_i[w_i], force[w_i])
+    s += np.einsum("ka,kb->ab", arm_j[w_j], -force[w_j])
     s = 0.5 * (s + s.T)
     if inside.any():
         v = p.velocity[inside]
         m = p.mass[inside]
         vp = v - np.average(v, axis=0, weights=m)
         s -= np.einsum("p,pa,pb->ab", m, vp, vp)
-    count = np.bincount(rows, minlength=len(p)) + np.bincount(cols, minlength=len(p))
     n_in = int(inside.sum())
     return SphereMeasurement(stress=s / volume, porosity=1.0 - solid / volume,
                              coordination=float(count[inside].mean()) if n_in else 0.0,
