@@ -691,10 +691,7 @@ def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, ba
             continue
         i = cand_grain[c]
         tol = 1e-9 * radius[i]
-        o = c - 1
-        while o >= 0 and cand_grain[o] == i:
-            o -= 1
-        o += 1
+        o = _first_of_grain(cand_grain, c)
         while o < n_c and cand_grain[o] == i:
             if o != c and 0.0 < dist[o] < radius[i]:
                 # a tie goes to a face contact, then to the first edge contact
@@ -712,10 +709,7 @@ def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, ba
             continue
         i = cand_grain[c]
         tol = 1e-9 * radius[i]
-        o = c - 1
-        while o >= 0 and cand_grain[o] == i:
-            o -= 1
-        o += 1
+        o = _first_of_grain(cand_grain, c)
         while o < n_c and cand_grain[o] == i:
             if (o != c and face[o]
                     and _normals_dot(vertices, triangles, cand_facet[c], cand_facet[o]) > COPLANAR
@@ -723,6 +717,16 @@ def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, ba
                 touch[c] = False
                 break
             o += 1
+
+
+@numba.njit(inline="always", **_opts)
+def _first_of_grain(cand_grain, c):
+    """Index of the first candidate of grain ``cand_grain[c]`` (candidates are grouped by
+    grain)."""
+    o = c
+    while o > 0 and cand_grain[o - 1] == cand_grain[c]:
+        o -= 1
+    return o
 
 
 @numba.njit(inline="always", **_opts)
@@ -763,10 +767,7 @@ def _hand_over(cand_grain, cand_facet, triangles, touch, shear):
     for c in range(n_c):
         if not touch[c] or shear[c, 0] != 0.0 or shear[c, 1] != 0.0 or shear[c, 2] != 0.0:
             continue
-        o = c - 1
-        while o >= 0 and cand_grain[o] == cand_grain[c]:
-            o -= 1
-        o += 1
+        o = _first_of_grain(cand_grain, c)
         while o < n_c and cand_grain[o] == cand_grain[c]:
             if (not touch[o] and (shear[o, 0] != 0.0 or shear[o, 1] != 0.0 or shear[o, 2] != 0.0)
                     and _share_vertex(triangles, cand_facet[c], cand_facet[o])):
