@@ -54,23 +54,19 @@ IMPACT_KEYS = ("a_z_peak_g", "t_az_peak", "a_x_peak_g", "t_ax_peak", "u_z_max", 
 
 
 def _impact(args) -> int:
-    import tomllib
-
     from .io import write_results
     from .scenes import impact as im
     from .scenes.impact_plots import plot_block, plot_energy, plot_probes
 
-    data = {}
-    if args.scene:
-        with open(args.scene, "rb") as f:
-            data = tomllib.load(f)
-    if args.scale is not None:  # the command line wins over the file
-        data["scale"] = args.scale
     overrides = {k: v for k, v in (("height", args.height), ("farfield", args.farfield))
                  if v is not None}
     if args.theta is not None:
         overrides["theta0"] = math.radians(args.theta)
-    scene = im.ImpactScene.from_dict(data, **overrides)  # every check before any work
+    # the command line wins over the file; every check before any work
+    if args.scene:
+        scene = im.ImpactScene.from_toml(args.scene, args.scale, **overrides)
+    else:
+        scene = im.ImpactScene.from_dict({}, args.scale, **overrides)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "scene.toml").write_text(scene.to_toml())
@@ -90,8 +86,7 @@ def _impact(args) -> int:
     figures = [plot_block(result.tables["block"], bimpam.table, out / "impact_block.png", title),
                plot_energy(result.tables["energy"], s["e_kin_in"], out / "impact_energy.png")]
     if len(result.tables["probes"]):
-        n = (len(result.tables["probes"].columns) - 1) // 4
-        figures.append(plot_probes(result.tables["probes"], n, im.PROBES_X_OVER_R,
+        figures.append(plot_probes(result.tables["probes"], im.PROBES_X_OVER_R,
                                    out / "impact_probes.png"))
     summary = {k: s[k] for k in IMPACT_KEYS}
     summary.update({k: s[k] for k in ("n_grains", "steps", "seconds", "farfield",

@@ -112,6 +112,22 @@ class FarFieldMesh:
         return cls(mesh, b, depth, h, boundaries)
 
 
+def check_far_field_geometry(dem_width: float, dem_depth: float, element_size: float,
+                             thickness: float) -> None:
+    """Refuse a far field thinner than one element, or an element size ``element_size`` [m]
+    that does not divide the DEM box (``dem_width`` x ``dem_depth`` [m]) and the far field's
+    ``thickness`` [m]."""
+    h = element_size
+    if not thickness >= h * (1 - 1e-9):
+        raise ParameterError(f"the far field must be at least one element thick: thickness "
+                             f"{thickness:g} m is thinner than one element (element_size "
+                             f"{h:g} m)")
+    for name, length in (("dem_width", dem_width), ("dem_depth", dem_depth),
+                         ("far-field thickness", thickness)):
+        if not _divides(length, h):
+            raise ParameterError(f"element_size {h:g} m must divide {name} {length:g} [m]")
+
+
 def build_far_field_mesh(dem_width: float, dem_depth: float, element_size: float,
                          thickness: float | None = None, outer: float | None = None,
                          kind: str = "hex") -> FarFieldMesh:
@@ -139,14 +155,8 @@ def build_far_field_mesh(dem_width: float, dem_depth: float, element_size: float
     if outer is not None:
         check_positive("outer", outer, "m")
         thickness = 0.5 * (outer - dem_width)
+    check_far_field_geometry(dem_width, dem_depth, element_size, thickness)
     h = element_size
-    if not thickness >= h * (1 - 1e-9):
-        raise ParameterError(f"the far field must be at least one element thick: thickness "
-                             f"{thickness:g} m < element_size {h:g} [m]")
-    for name, length in (("dem_width", dem_width), ("dem_depth", dem_depth),
-                         ("far-field thickness", thickness)):
-        if not _divides(length, h):
-            raise ParameterError(f"element_size {h:g} m must divide {name} {length:g} [m]")
     if kind not in ("hex", "tet"):
         raise ParameterError(f"kind must be 'hex' or 'tet', got {kind!r}")
 

@@ -8,17 +8,17 @@ almost no fall: loose), then reaches Dr0 ~ 90 % (e0 = 0.538) by choosing mu0::
     Dr = (e_max - e) / (e_max - e_min)
 
 The void ratio grows with mu0 (friction arrests the grains before they find the denser
-arrangements), so the search is a bisection on mu0 at a fixed fall height.
+arrangements), so the search brackets mu0 at a fixed fall height.
 
 Both the bounds and the search run on a *specimen*: the same grains, law and fall in a box of
 at most 8 x 8 x 6.5 of the largest grains (about 1,600 grains for the paper's), whose void ratio is
-measured in a sphere away from its walls like the full stratum's. :func:`stratum_for_dr` then
-pluviates the full box once with the mu0 found. The bounds are cached beside the packings.
+measured in a sphere away from its walls like the full stratum's. :func:`friction_for_dr`
+finds mu0 there, and ``rockimpact stratum --dr`` then pluviates the full box once with it.
+The bounds are cached beside the packings.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field, replace
 
 from ..errors import ParameterError, check_range
@@ -138,20 +138,19 @@ def specimen(template: Pluviation) -> Pluviation:
 
 def cached_bounds(template: Pluviation, seed: int) -> DensityBounds:
     """:func:`density_bounds` of ``template``'s :func:`specimen`, from the cache when there."""
-    from ..io.packings import cache_folder, cache_key
+    from ..io.packings import cached_json
 
     small = specimen(template)
     parameters = {"bounds_of": replace(small, friction=0.0, fall_height=0.0).parameters()}
-    path = cache_folder() / f"bounds-{cache_key(parameters, seed)}.json"
-    if path.exists():
-        data = json.loads(path.read_text())
-        runs = [(mu, h, PluviationReport(**r)) for mu, h, r in data["runs"]]
-        return DensityBounds(data["e_min"], data["e_max"], runs)
-    bounds = density_bounds(small, seed)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"e_min": bounds.e_min, "e_max": bounds.e_max,
-                                "runs": [(mu, h, asdict(r)) for mu, h, r in bounds.runs]}))
-    return bounds
+
+    def measure():
+        bounds = density_bounds(small, seed)
+        return {"e_min": bounds.e_min, "e_max": bounds.e_max,
+                "runs": [(mu, h, asdict(r)) for mu, h, r in bounds.runs]}
+
+    data = cached_json("bounds", parameters, seed, measure)
+    runs = [(mu, h, PluviationReport(**r)) for mu, h, r in data["runs"]]
+    return DensityBounds(data["e_min"], data["e_max"], runs)
 
 
 def friction_for_dr(template: Pluviation, seed: int, dr: float, tolerance: float = 0.01):

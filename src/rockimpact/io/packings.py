@@ -79,3 +79,18 @@ def cached_packing(generator, seed: int, progress: bool = False):
     packing, report = generator.generate(seed, progress=progress)
     save_packing(path, packing, parameters, report.as_dict(), seed)
     return packing, report.as_dict(), False
+
+
+def cached_json(kind: str, parameters: dict, seed: int, compute) -> dict:
+    """``compute()`` (a JSON-able dict), kept in the cache folder as
+    ``<kind>-<cache_key(parameters, seed)>.json`` and read from there the next time (the
+    stratum's density bounds and wave speed)."""
+    path = cache_folder() / f"{kind}-{cache_key(parameters, seed)}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    data = compute()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".part")
+    tmp.write_text(json.dumps(data))
+    tmp.replace(path)
+    return data

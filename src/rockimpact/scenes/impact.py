@@ -35,10 +35,12 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
+from ..coupling.energy import coupled_energy
 from ..dem.block import launch_velocity, sphere_block
 from ..dem.contact import LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import ParameterError, check_nonnegative, check_positive, check_range
+from ..farfield.mesh import check_far_field_geometry
 from ..materials import ElasticMaterial
 from ..measure.recorders import BlockRecorder, CoupledEnergyRecorder, ProbeRecorder
 from ..simulation import Simulation
@@ -158,38 +160,34 @@ class ImpactScene:
         if 2.0 * self.block_radius >= self.dem_width:
             raise ParameterError(f"the block (diameter {2 * self.block_radius:g} m) is wider than "
                                  f"the DEM box (dem_width {self.dem_width:g} m)")
-        if self.farfield != "rigid" and self.thickness < self.element_size * (1 - 1e-9):
-            raise ParameterError(f"the far field (thickness {self.thickness:g} m) is thinner than "
-                                 f"one element (element_size {self.element_size:g} m)")
         if int(self.subcycle) != self.subcycle or self.subcycle < 1:
             raise ParameterError(f"subcycle must be a whole number >= 1, got {self.subcycle!r}")
         if int(self.sample_every) != self.sample_every or self.sample_every < 1:
             raise ParameterError(f"sample_every must be a whole number >= 1, got "
                                  f"{self.sample_every!r} [steps]")
         if self.farfield != "rigid":
-            h = self.element_size
-            for name in ("dem_width", "dem_depth", "thickness"):
-                n = getattr(self, name) / h
-                if abs(n - round(n)) > 1e-9 * max(1.0, n):
-                    raise ParameterError(f"element_size {h:g} m must divide {name} "
-                                         f"{getattr(self, name):g} [m]")
+            check_far_field_geometry(self.dem_width, self.dem_depth, self.element_size,
+                                     self.thickness)
 
     # ------------------------------------------------------------ scene files
     @classmethod
-    def from_toml(cls, path, **overrides) -> "ImpactScene":
+    def from_toml(cls, path, scale: str | None = None, **overrides) -> "ImpactScene":
         """Read a scene file: keys as the attributes, ``theta0`` in degrees; an unknown key
-        is refused by name, before any work."""
+        is refused by name, before any work. ``scale`` and ``overrides`` (SI, radians) win
+        over the file."""
         with open(path, "rb") as f:
             data = tomllib.load(f)
-        return cls.from_dict(data, **overrides)
+        return cls.from_dict(data, scale, **overrides)
 
     @classmethod
-    def from_dict(cls, data: dict, **overrides) -> "ImpactScene":
+    def from_dict(cls, data: dict, scale: str | None = None, **overrides) -> "ImpactScene":
+        """A scene from scene-file keys (``theta0`` in degrees) on top of the values of
+        ``scale`` (or the file's ``scale``; "paper" by default), then ``overrides``."""
         known = {f.name for f in fields(cls)} | {"scale"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ParameterError(f"unknown scene key(s) {unknown}; known: {sorted(known)}")
-        scale = data.get("scale", "paper")
+        scale = scale or data.get("scale", "paper")
         if scale not in SCALES:
             raise ParameterError(f"scale must be one of {sorted(SCALES)}, got {scale!r}")
         values = dict(SCALES[scale])
@@ -248,23 +246,19 @@ def stratum_impedance(scene: ImpactScene, packing, report: dict) -> dict:
     """The stratum's P-wave speed under the impact's law (a floor pulse timed between two
     slabs at 25 % and 70 % of its depth) and its bulk density, cached with the packing
     [m/s, kg/m3]."""
-    from ..io.packings import cache_folder, cache_key
+    from ..io.packings import cached_json
     from ..measure.waves import p_wave_speed
 
-    plu = scene.pluviation()
-    key = cache_key({"packing": plu.parameters(), "law": str(scene.law)}, scene.seed)
-    path = cache_folder() / f"wave-{key}.json"
-    if path.exists():
-        speed = json.loads(path.read_text())["speed"]
-    else:
+    def measure():
         depth = scene.dem_depth
         w = p_wave_speed(packing.copy(), scene.law,
                          box_planes((0, 0, 0), (scene.dem_width, scene.dem_width, 10 * depth)),
                          heights=(0.25 * depth, 0.7 * depth), slab=max(0.1, 1.2 * scene.d50),
                          settle=0.0)
-        speed = w.speed
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"speed": speed}))
+        return {"speed": w.speed}
+
+    parameters = {"packing": scene.pluviation().parameters(), "law": str(scene.law)}
+    speed = cached_json("wave", parameters, scene.seed, measure)["speed"]
     return {"stratum_p_wave_speed": speed, "stratum_density": report["density"]}
 
 
@@ -389,8 +383,6 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     probes = ProbeRecorder(probe_centres(scene, surface), probe_radius(scene),
                            Every(steps=scene.sample_every))
     sim.recorders += [block, energy, probes]
-    from ..coupling.energy import coupled_energy
-
     e_start = coupled_energy(sim).total
     z0, v0 = sim.block.position[2], sim.block.velocity.copy()
 

@@ -69,9 +69,10 @@ def plot_block(block, bimpam, path, title: str) -> Path:
     return Path(path)
 
 
-def plot_probes(probes, n_probes: int, x_over_r, path) -> Path:
-    """sigma_z [kPa] and k = sigma_x / sigma_z of the measurement spheres, coordination of
-    the last (deeper) probe, against time."""
+def plot_probes(probes, x_over_r, path) -> Path:
+    """sigma_z [kPa] and k = sigma_x / sigma_z of the measurement spheres (at ``x_over_r``),
+    coordination of the last (deeper) probe, against time."""
+    n_probes = sum(c.startswith("sigma_z_") for c in probes.columns)
     plt = _plt()
     fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 8))
     t = _times(probes)
