@@ -154,6 +154,8 @@ def test_impact_scene_files_and_bad_input(tmp_path):
         ImpactScene(farfield="bem")
     with pytest.raises(ParameterError, match=r"element_size 0.3 m must divide dem_width 4 \[m\]"):
         ImpactScene(element_size=0.3)
+    with pytest.raises(ParameterError, match=r"restitution must lie in \[0.0, 1.0\], got 1.5"):
+        ImpactScene(restitution=1.5)
     with pytest.raises(ParameterError, match=r"scale must be one of \['demo', 'paper'\]"):
         ImpactScene.from_dict({"scale": "huge"})
     demo = ImpactScene.from_dict({"scale": "demo", "theta0": 20.0})

@@ -83,6 +83,9 @@ class ImpactScene:
         k_s/K_n [-].
     friction : float
         mu of the impact [-].
+    restitution : float
+        Normal restitution e_n of the impact's contact dashpots; 1 (none) is the paper's
+        choice, where friction is the only dissipation in the stratum [-].
     deposition_friction : float
         mu0 of the pluviation [-].
     fall_height : float
@@ -124,6 +127,7 @@ class ImpactScene:
     kn_over_d: float = 90e6
     kt_ratio: float = 0.25
     friction: float = 0.35
+    restitution: float = 1.0
     deposition_friction: float = 0.0
     fall_height: float = 0.2
     farfield: str = "fe"
@@ -153,6 +157,7 @@ class ImpactScene:
             check_nonnegative(name, getattr(self, name), "s" if name.endswith("time") else
                               ("m" if name == "fall_height" else "-"))
         check_range("theta0", self.theta0, 0.0, 0.5 * math.pi, "rad")
+        self.law  # the contact law checks restitution and the ratios, with their units
         if self.farfield not in ("fe", "fd", "rigid"):
             raise ParameterError(f"farfield must be 'fe', 'fd' or 'rigid', got {self.farfield!r}")
         if self.impedance not in ("paper", "matched"):
@@ -217,9 +222,9 @@ class ImpactScene:
 
     @property
     def law(self) -> LinearCoulomb:
-        """The impact's contact law (Table 3, no dashpots)."""
+        """The impact's contact law (Table 3; dashpots only if ``restitution`` < 1)."""
         return LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
-                             friction=self.friction, restitution=1.0)
+                             friction=self.friction, restitution=self.restitution)
 
 
 #: Scales for ``--scale``: the paper's reference test, and a demo that runs in minutes.
@@ -299,7 +304,7 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
         0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
     if sim.farfield is not None:
         stages["equilibrium_far_field_kinetic"] = sim.farfield.energy().kinetic
-    # iv. dashpots, pinned edges, friction mu, no contact dashpots
+    # iv. dashpots, pinned edges, friction mu, contact dashpots as the scene says (none by default)
     if state is not None:
         from ..farfield.absorbing import LysmerKuhlemeyer
         from ..farfield.geostatic import switch_to_absorbing
