@@ -196,9 +196,10 @@ def small_impact(tmp_path_factory):
             import io
 
             buffer = io.StringIO()
+            paraview = ["--paraview"] if ff == "fe" else []
             with contextlib.redirect_stdout(buffer):
                 code = main(["impact", str(folder / "scene.toml"), "--farfield", ff, "--json",
-                             "--quiet", "--out", str(folder / ff)])
+                             "--quiet", "--out", str(folder / ff)] + paraview)
             out[ff] = (code, json.loads(buffer.getvalue()))
     finally:
         if old is None:
@@ -226,6 +227,36 @@ def test_impact_command_writes_results_figures_and_closes_its_ledger(small_impac
     assert energy["radiated"][-1] > 0  # the far field's dashpots took energy away
     for name in ("impact_block.png", "impact_energy.png", "scene.toml"):
         assert (folder / "fe" / name).exists()
+
+
+def test_impact_paraview_output_is_readable(small_impact):
+    """--paraview: grain and force frames indexed by PVD files, and the far field's XDMF
+    series whose last displacement frame is the far field's at the end of the run."""
+    import meshio
+
+    from rockimpact.io.results import read_results
+
+    folder, out = small_impact
+    pv = folder / "fe" / "paraview"
+    frames = sorted(pv.glob("grains_*.vtu"))
+    n_grains = out["fe"][1]["n_grains"]
+    assert len(frames) >= 5 and (pv / "grains.pvd").exists() and (pv / "forces.pvd").exists()
+    grains = meshio.read(frames[-1])
+    assert grains.points.shape == (n_grains, 3) and grains.point_data["speed"].max() > 0
+    forces = meshio.read(sorted(pv.glob("forces_*.vtu"))[-1])
+    assert forces.cells[0].data.shape[1] == 2 and len(forces.cells[0].data) > n_grains
+    series = sorted(pv.glob("farfield_*.xdmf"))
+    n_frames = 0
+    for name in series:
+        with meshio.xdmf.TimeSeriesReader(str(name)) as reader:
+            reader.read_points_cells()
+            n_frames += reader.num_steps
+            t, data, _ = reader.read_data(reader.num_steps - 1)
+    # on the grains' clock, spanning the impact, and the far field moved under it
+    assert n_frames == len(frames)
+    block_t = read_results(folder / "fe" / "impact.h5")["block"]["t"]
+    assert block_t[-1] - 2.5e-3 <= t <= block_t[-1]
+    assert np.abs(data["velocity"]).max() > 0 and np.all(np.isfinite(data["displacement"]))
 
 
 def test_rigid_far_field_radiates_nothing(small_impact):

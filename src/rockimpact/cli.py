@@ -72,10 +72,14 @@ def _impact(args) -> int:
     (out / "scene.toml").write_text(scene.to_toml())
     prepared = im.prepare(scene, progress=not args.quiet)
     if args.paraview:
-        from .io.paraview import GrainWriter
+        from .io.paraview import FarFieldWriter, GrainWriter
         from .triggers import Every
 
-        prepared.sim.recorders.append(GrainWriter(out / "paraview", Every(seconds=2e-3)))
+        sim = prepared.sim
+        sim.recorders.append(GrainWriter(out / "paraview", Every(seconds=2e-3)))
+        if sim.farfield is not None:
+            sim.recorders.append(FarFieldWriter(out / "paraview" / "farfield.xdmf",
+                                                sim.farfield.mesh, Every(seconds=2e-3)))
     result = im.run(scene, progress=not args.quiet, prepared=prepared)
     bimpam = im.bimpam_beside(scene)
     s, b = result.summary, bimpam.summary
@@ -329,7 +333,7 @@ def main(argv=None) -> int:
     im.add_argument("--farfield", choices=["fe", "fd", "rigid"], default=None,
                     help="far-field backend, or fixed walls (no absorption)")
     im.add_argument("--paraview", action="store_true", help="also write grain and force VTU "
-                    "frames every 2 ms")
+                    "frames (PVD index) and the far field's XDMF series, every 2 ms")
     im.add_argument("--json", action="store_true", help="print the summary as JSON")
     im.add_argument("--quiet", action="store_true", help="no progress bar")
     im.add_argument("--out", default="results/impact", help="output folder")

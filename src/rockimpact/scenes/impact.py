@@ -400,6 +400,9 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
         sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time), progress=progress)
     except KeyboardInterrupt:
         interrupted = True
+        snapshot = sim.snapshot()
+        for recorder in sim.recorders:  # close the files the writers hold open
+            recorder.finish(snapshot)
     tables = {"block": block.table, "energy": energy.table, "probes": probes.table}
     summary = summarize(prepared, block.table, energy.table, z0, v0, e_start)
     summary.update({"seconds": _time.perf_counter() - t0, "interrupted": interrupted})
