@@ -154,6 +154,18 @@ def test_impact_scene_files_and_bad_input(tmp_path):
         ImpactScene(farfield="bem")
     with pytest.raises(ParameterError, match=r"element_size 0.3 m must divide dem_width 4 \[m\]"):
         ImpactScene(element_size=0.3)
+    for key, value, message in (("height", "4.9 m", r"height must be a number \[m\], got '4.9 m'"),
+                                ("theta0", "steep", r"theta0 must be a number \[deg\]"),
+                                ("seed", 1.5, r"seed must be a whole number \[-\], got 1.5"),
+                                ("subcycle", True, r"subcycle must be a whole number"),
+                                ("sample_every", 0, r"sample_every must be positive.*\[steps\]"),
+                                ("poisson", 0.6, r"poisson must lie in"),
+                                ("farfield", 3, r"farfield must be text, got 3")):
+        with pytest.raises(ParameterError, match=message):
+            ImpactScene.from_dict({key: value})
+    (tmp_path / "broken.toml").write_text("height =\n")
+    with pytest.raises(ParameterError, match=r"broken.toml is not valid TOML.*line 1"):
+        ImpactScene.from_toml(tmp_path / "broken.toml")
     with pytest.raises(ParameterError, match=r"restitution must lie in \[0.0, 1.0\], got 1.5"):
         ImpactScene(restitution=1.5)
     with pytest.raises(ParameterError, match=r"scale must be one of \['demo', 'paper'\]"):

@@ -146,18 +146,16 @@ class ImpactScene:
     seed: int = 1
 
     def __post_init__(self):
-        for name, unit in (("height", "m"), ("block_radius", "m"), ("block_mass", "kg"),
-                           ("dem_width", "m"), ("dem_depth", "m"), ("d50", "m"),
-                           ("grain_density", "kg/m3"), ("kn_over_d", "Pa"), ("kt_ratio", "-"),
-                           ("thickness", "m"), ("element_size", "m"), ("young", "Pa"),
-                           ("farfield_density", "kg/m3"), ("k0", "-"), ("safety", "-"),
-                           ("max_time", "s")):
-            check_positive(name, getattr(self, name), unit)
-        for name in ("friction", "deposition_friction", "fall_height", "equilibrium_time"):
-            check_nonnegative(name, getattr(self, name), "s" if name.endswith("time") else
-                              ("m" if name == "fall_height" else "-"))
+        for f in fields(self):
+            _check_kind(f.name, getattr(self, f.name), type(f.default), UNITS[f.name])
+        for name in NONNEGATIVE:
+            check_nonnegative(name, getattr(self, name), UNITS[name])
+        for name in POSITIVE:
+            check_positive(name, getattr(self, name), UNITS[name])
         check_range("theta0", self.theta0, 0.0, 0.5 * math.pi, "rad")
-        self.law  # the contact law checks restitution and the ratios, with their units
+        # the components check the rest (restitution, Cu, Poisson's ratio), with their units
+        self.law, self.pluviation()
+        ElasticMaterial(self.young, self.poisson, self.farfield_density)
         if self.farfield not in ("fe", "fd", "rigid"):
             raise ParameterError(f"farfield must be 'fe', 'fd' or 'rigid', got {self.farfield!r}")
         if self.impedance not in ("paper", "matched"):
@@ -165,11 +163,6 @@ class ImpactScene:
         if 2.0 * self.block_radius >= self.dem_width:
             raise ParameterError(f"the block (diameter {2 * self.block_radius:g} m) is wider than "
                                  f"the DEM box (dem_width {self.dem_width:g} m)")
-        if int(self.subcycle) != self.subcycle or self.subcycle < 1:
-            raise ParameterError(f"subcycle must be a whole number >= 1, got {self.subcycle!r}")
-        if int(self.sample_every) != self.sample_every or self.sample_every < 1:
-            raise ParameterError(f"sample_every must be a whole number >= 1, got "
-                                 f"{self.sample_every!r} [steps]")
         if self.farfield != "rigid":
             check_far_field_geometry(self.dem_width, self.dem_depth, self.element_size,
                                      self.thickness)
@@ -181,7 +174,10 @@ class ImpactScene:
         is refused by name, before any work. ``scale`` and ``overrides`` (SI, radians) win
         over the file."""
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            try:
+                data = tomllib.load(f)
+            except tomllib.TOMLDecodeError as e:
+                raise ParameterError(f"scene file {path} is not valid TOML: {e}") from None
         return cls.from_dict(data, scale, **overrides)
 
     @classmethod
@@ -199,7 +195,8 @@ class ImpactScene:
         values.update({k: v for k, v in data.items() if k != "scale"})
         values.update(overrides)
         if "theta0" in data and "theta0" not in overrides:
-            values["theta0"] = math.radians(float(data["theta0"]))
+            _check_kind("theta0", data["theta0"], float, "deg")
+            values["theta0"] = math.radians(data["theta0"])
         return cls(**values)
 
     def to_toml(self) -> str:
@@ -225,6 +222,35 @@ class ImpactScene:
         """The impact's contact law (Table 3; dashpots only if ``restitution`` < 1)."""
         return LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
                              friction=self.friction, restitution=self.restitution)
+
+
+#: Units of the scene's keys (SI; theta0 in rad here, in degrees in scene files).
+UNITS = {
+    "height": "m", "theta0": "rad", "block_radius": "m", "block_mass": "kg", "dem_width": "m",
+    "dem_depth": "m", "d50": "m", "cu": "-", "grain_density": "kg/m3", "kn_over_d": "Pa",
+    "kt_ratio": "-", "friction": "-", "restitution": "-", "deposition_friction": "-",
+    "fall_height": "m", "farfield": "", "thickness": "m", "element_size": "m", "young": "Pa",
+    "poisson": "-", "farfield_density": "kg/m3", "k0": "-", "impedance": "", "subcycle": "-",
+    "safety": "-", "equilibrium_time": "s", "max_time": "s", "sample_every": "steps",
+    "seed": "-",
+}
+NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_time", "seed")
+POSITIVE = ("height", "block_radius", "block_mass", "dem_width", "dem_depth", "d50",
+            "grain_density", "kn_over_d", "kt_ratio", "thickness", "element_size", "young",
+            "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every")
+
+
+def _check_kind(name: str, value, kind: type, unit: str) -> None:
+    """A scene value has its default's kind: text, a whole number or a number."""
+    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_))
+    whole = number and isinstance(value, (int, np.integer))
+    ok = isinstance(value, str) if kind is str else whole if kind is int else number
+    if not ok:
+        what = "text" if kind is str else "a whole number" if kind is int else "a number"
+        units = f" [{unit}]" if unit else ""
+        hint = " (a plain number, in the unit shown)" if isinstance(value, str) else ""
+        raise ParameterError(f"{name} must be {what}{units}, got {value!r}{hint}")
 
 
 #: Scales for ``--scale``: the paper's reference test, and a demo that runs in minutes.
@@ -431,7 +457,8 @@ def summarize(prepared: Prepared, block, energy, z0: float, v0, e_start: float) 
         "u_z_max": float(z0 - block["z"].min()) if len(block) else 0.0,
         "u_x_final": float(b.position[0]), "v_x_final": float(b.velocity[0]),
         "v_z_final": float(b.velocity[2]),
-        "e_z": abs(float(b.velocity[2]) / v0[2]) if abs(v0[2]) > 1e-12 * np.linalg.norm(v0) else None,
+        "e_z": (abs(float(b.velocity[2]) / v0[2])
+                if abs(v0[2]) > 1e-12 * np.linalg.norm(v0) else None),
         "e_x": abs(float(b.velocity[0]) / v0[0]) if abs(v0[0]) > 1e-12 else None,
         "rot_energy_ratio": float(rot.max() / e_in),
         "contact_duration": float(t[touching[-1]]) if touching.size else 0.0,
