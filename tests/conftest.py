@@ -21,3 +21,10 @@ def pytest_collection_modifyitems(config, items):
 def backend(request):
     """The kernel backend: every physics test runs on both."""
     return request.param
+
+
+@pytest.fixture(scope="session")
+def stratum_cache(tmp_path_factory):
+    """One stratum cache for the tests that build small impact scenes, so that each of their
+    strata is pluviated once per session (the user's own cache is left alone)."""
+    return tmp_path_factory.mktemp("strata")

@@ -170,6 +170,9 @@ def test_impact_scene_files_and_bad_input(tmp_path):
         ImpactScene(restitution=1.5)
     with pytest.raises(ParameterError, match=r"scale must be one of \['demo', 'paper'\]"):
         ImpactScene.from_dict({"scale": "huge"})
+    # whole numbers for numbers are stored as floats: the stratum cache key stays the same
+    assert ImpactScene.from_dict({"dem_width": 4, "seed": np.int64(1)}) == ImpactScene()
+    assert type(ImpactScene.from_dict({"dem_width": 4}).dem_width) is float
     demo = ImpactScene.from_dict({"scale": "demo", "theta0": 20.0})
     assert demo.dem_width == 2.0 and demo.theta0 == pytest.approx(math.radians(20.0))
 
@@ -189,7 +192,7 @@ max_time = 0.03
 
 
 @pytest.fixture(scope="module")
-def small_impact(tmp_path_factory):
+def small_impact(tmp_path_factory, stratum_cache):
     """The impact command on a 1 m x 1 m x 0.5 m stratum of the paper's grains (about 600)
     in a 0.5 m far field, a 60 kg block from 1 m at 20 degrees."""
     import json
@@ -199,7 +202,7 @@ def small_impact(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("impact")
     old = os.environ.get("ROCKIMPACT_CACHE")
-    os.environ["ROCKIMPACT_CACHE"] = str(folder / "cache")
+    os.environ["ROCKIMPACT_CACHE"] = str(stratum_cache)
     (folder / "scene.toml").write_text(SMALL_SCENE)
     out = {}
     try:
@@ -281,15 +284,25 @@ def test_rigid_far_field_radiates_nothing(small_impact):
     assert np.all(energy["radiated"] == 0) and abs(s["energy_error"]) < 0.02
 
 
-def test_an_interrupted_impact_keeps_what_it_computed(small_impact, monkeypatch):
+def test_an_interrupted_impact_keeps_what_it_computed(small_impact, stratum_cache, monkeypatch):
     from rockimpact.roles import Operation
     from rockimpact.scenes import impact as im
     from rockimpact.triggers import At
 
+    import meshio
+
+    from rockimpact.io.paraview import FarFieldWriter
+    from rockimpact.triggers import Every
+
     folder, _ = small_impact
-    monkeypatch.setenv("ROCKIMPACT_CACHE", str(folder / "cache"))
-    scene = im.ImpactScene.from_toml(folder / "scene.toml")
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    # with contact dashpots this time: the scene's restitution is the impact's law
+    scene = im.ImpactScene.from_toml(folder / "scene.toml", restitution=0.5)
     prepared = im.prepare(scene)
+    assert prepared.sim.law.restitution == 0.5 and prepared.sim.law.friction == 0.35
+    writer = FarFieldWriter(folder / "ctrl-c" / "ff.xdmf", prepared.sim.farfield.mesh,
+                            Every(steps=10))
+    prepared.sim.recorders.append(writer)
 
     class CtrlC(Operation):
         trigger = At(step=prepared.sim.step + 40)
@@ -301,6 +314,10 @@ def test_an_interrupted_impact_keeps_what_it_computed(small_impact, monkeypatch)
     result = im.run(scene, prepared=prepared)
     assert result.interrupted and 35 <= len(result.tables["block"]) <= 41
     assert result.summary["interrupted"] is True
+    # the far field's open XDMF file was closed, so its index holds the frames written
+    with meshio.xdmf.TimeSeriesReader(str(writer.series.files[0])) as reader:
+        reader.read_points_cells()
+        assert reader.num_steps in (3, 4)
 
 
 @pytest.mark.validation

@@ -4,6 +4,7 @@ import importlib.util
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("plot_*.py"))
@@ -18,7 +19,7 @@ def _load(path):
 
 
 def test_there_are_examples():
-    assert len(EXAMPLES) >= 2
+    assert len(EXAMPLES) >= 3
 
 
 def test_two_grain_collision_example():
@@ -29,3 +30,14 @@ def test_two_grain_collision_example():
 def test_block_drop_example():
     m = _load(EXAMPLES[1])
     assert m.summary["a_z_peak_g"] > 5.0 and m.summary["u_z_max"] > 0.02
+
+
+def test_stratum_rebound_example(stratum_cache, monkeypatch):
+    """After the block leaves, the upper layer rises and decelerates (about g in free
+    flight; the smoke scene's thin layer is still partly held), and the coordination under
+    the block falls well below its start."""
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    m = _load(EXAMPLES[2])
+    assert m.left and m.rise.max() > 0 and m.velocity[0] > 0
+    assert 3.0 < m.deceleration < 12.0
+    assert np.min(m.coordination) < 0.5 * m.coordination[0]

@@ -112,7 +112,9 @@ class Recorder(ABC):
         """Store what this recorder measures from ``snapshot``."""
 
     def finish(self, snapshot) -> None:
-        """Called once when a run ends (e.g. to record the last state)."""
+        """Called at the end of every ``Simulation.run``, also one stopped by an exception
+        such as Ctrl-C (e.g. to record the last state or close a file). It may be called more
+        than once, and ``record`` may follow it in a later run."""
 
 
 class Operation(ABC):

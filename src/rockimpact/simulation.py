@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -368,14 +369,28 @@ class Simulation:
                     bar.update(self)
                 if until(self) or (max_steps is not None and steps_done >= max_steps):
                     break
+        except BaseException:  # Ctrl-C or an error: writers still close their files
+            self._finish_recorders(strict=False)
+            raise
         finally:
             self.wall_seconds += _time.perf_counter() - start
             if bar is not None:
                 bar.close(self)
+        self._finish_recorders()
+        return self
+
+    def _finish_recorders(self, strict: bool = True) -> None:
+        """Every recorder's ``finish``. Not ``strict`` (a run already stopped by an
+        exception), a recorder that fails only warns, so that exception is the one raised."""
         snap = self.snapshot()
         for rec in self.recorders:
-            rec.finish(snap)
-        return self
+            try:
+                rec.finish(snap)
+            except Exception as e:
+                if strict:
+                    raise
+                warnings.warn(f"{type(rec).__name__}.finish failed after the run stopped: {e}",
+                              RuntimeWarning, stacklevel=3)
 
     def _one_step(self) -> None:
         dt = self.dt

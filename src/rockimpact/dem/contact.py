@@ -76,7 +76,7 @@ class LinearCoulomb(ContactLaw):
         check_nonnegative("friction", self.friction, "-")
         check_range("restitution", self.restitution, 0.0, 1.0, "-")
         if self.restitution == 0.0:
-            raise ParameterError(f"restitution must be > 0, got {self.restitution!r} [-] "
+            raise ParameterError(f"restitution must be > 0, got {self.restitution:g} [-] "
                                  "(0 would need an infinite dashpot)")
 
     @property

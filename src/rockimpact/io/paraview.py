@@ -53,14 +53,14 @@ class XdmfSeries:
                 self._writer.write_points_cells(self.points, self.cells)
             self._writer.write_data(float(time), point_data=point_data)
             self._frames += 1
-            if self._frames % self.frames_per_file == 0:
+            if self._frames == self.frames_per_file:
                 self._close_file()
 
     def _close_file(self) -> None:
         if self._writer is not None:
             with contextlib.chdir(self.folder):
                 self._writer.__exit__(None, None, None)
-            self._writer = None
+            self._writer, self._frames = None, 0
 
     def close(self) -> None:
         self._close_file()

@@ -9,8 +9,8 @@ iii. the far field gets its elastic properties and the K0 geostatic stress with 
      wall-zone coupler; both relax together (contact dashpots and a mass-proportional
      far-field damping, both removed afterwards) until the interface is in equilibrium;
 iv.  dashpots on the outer faces (Lysmer-Kuhlemeyer), their edges pinned, the recorded
-     reactions applied; the grains' friction raised to mu, their dashpots removed (the
-     paper: friction is the only dissipation in the DEM);
+     reactions applied; the grains' friction raised to mu, their dashpots removed unless
+     ``restitution`` < 1 (the paper: friction is the only dissipation in the DEM);
 v.   the block created in contact with the surface at the impact point, V0 = sqrt(2 g H)
      inclined theta0 from the downward vertical towards +x.
 
@@ -146,16 +146,16 @@ class ImpactScene:
     seed: int = 1
 
     def __post_init__(self):
-        for f in fields(self):
-            _check_kind(f.name, getattr(self, f.name), type(f.default), UNITS[f.name])
+        for f in fields(self):  # and store plain Python numbers (the cache keys hash them)
+            kind = KINDS[f.type]
+            setattr(self, f.name, _checked_kind(f.name, getattr(self, f.name), kind,
+                                                UNITS[f.name]))
         for name in NONNEGATIVE:
             check_nonnegative(name, getattr(self, name), UNITS[name])
         for name in POSITIVE:
             check_positive(name, getattr(self, name), UNITS[name])
         check_range("theta0", self.theta0, 0.0, 0.5 * math.pi, "rad")
-        # the components check the rest (restitution, Cu, Poisson's ratio), with their units
-        self.law, self.pluviation()
-        ElasticMaterial(self.young, self.poisson, self.farfield_density)
+        self._check_components()
         if self.farfield not in ("fe", "fd", "rigid"):
             raise ParameterError(f"farfield must be 'fe', 'fd' or 'rigid', got {self.farfield!r}")
         if self.impedance not in ("paper", "matched"):
@@ -166,6 +166,19 @@ class ImpactScene:
         if self.farfield != "rigid":
             check_far_field_geometry(self.dem_width, self.dem_depth, self.element_size,
                                      self.thickness)
+
+    def _check_components(self) -> None:
+        """The components check the rest (restitution, Cu, Poisson's ratio) with their units;
+        the box is checked here, to name the scene's keys."""
+        from ..generate import PSD
+
+        d_max = PSD(self.d50, self.cu).d_max
+        for name in ("dem_width", "dem_depth"):
+            if getattr(self, name) < 4.0 * d_max:
+                raise ParameterError(f"{name} {getattr(self, name):g} m is smaller than four of "
+                                     f"the largest grains ({4.0 * d_max:g} m)")
+        _ = self.pluviation(), self.law  # built to be checked
+        ElasticMaterial(self.young, self.poisson, self.farfield_density)
 
     # ------------------------------------------------------------ scene files
     @classmethod
@@ -195,8 +208,7 @@ class ImpactScene:
         values.update({k: v for k, v in data.items() if k != "scale"})
         values.update(overrides)
         if "theta0" in data and "theta0" not in overrides:
-            _check_kind("theta0", data["theta0"], float, "deg")
-            values["theta0"] = math.radians(data["theta0"])
+            values["theta0"] = math.radians(_checked_kind("theta0", data["theta0"], float, "deg"))
         return cls(**values)
 
     def to_toml(self) -> str:
@@ -234,14 +246,18 @@ UNITS = {
     "safety": "-", "equilibrium_time": "s", "max_time": "s", "sample_every": "steps",
     "seed": "-",
 }
+#: Python kind of each annotation: scene values are checked against it and converted.
+KINDS = {"float": float, "int": int, "str": str}
+#: Keys that may be zero, and keys that must be positive (others have their own checks).
 NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_time", "seed")
 POSITIVE = ("height", "block_radius", "block_mass", "dem_width", "dem_depth", "d50",
             "grain_density", "kn_over_d", "kt_ratio", "thickness", "element_size", "young",
             "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every")
 
 
-def _check_kind(name: str, value, kind: type, unit: str) -> None:
-    """A scene value has its default's kind: text, a whole number or a number."""
+def _checked_kind(name: str, value, kind: type, unit: str):
+    """``value`` as a ``kind`` (text, a whole number or a number), or a ParameterError that
+    names the key, its unit and the value."""
     number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_))
     whole = number and isinstance(value, (int, np.integer))
@@ -251,6 +267,7 @@ def _check_kind(name: str, value, kind: type, unit: str) -> None:
         units = f" [{unit}]" if unit else ""
         hint = " (a plain number, in the unit shown)" if isinstance(value, str) else ""
         raise ParameterError(f"{name} must be {what}{units}, got {value!r}{hint}")
+    return kind(value)
 
 
 #: Scales for ``--scale``: the paper's reference test, and a demo that runs in minutes.
@@ -424,11 +441,8 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     t0 = _time.perf_counter()
     try:
         sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time), progress=progress)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # the recorders have finished: their files are closed
         interrupted = True
-        snapshot = sim.snapshot()
-        for recorder in sim.recorders:  # close the files the writers hold open
-            recorder.finish(snapshot)
     tables = {"block": block.table, "energy": energy.table, "probes": probes.table}
     summary = summarize(prepared, block.table, energy.table, z0, v0, e_start)
     summary.update({"seconds": _time.perf_counter() - t0, "interrupted": interrupted})
