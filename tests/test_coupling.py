@@ -237,6 +237,9 @@ def test_impact_command_writes_results_figures_and_closes_its_ledger(small_impac
     assert abs(s["energy_error"]) < 0.02
     r = read_results(folder / "fe" / "impact.h5")
     assert {"block", "energy", "probes", "bimpam"} <= r.keys()
+    # the steps reported are the impact's (the block is sampled every step), not stage iii's
+    assert len(r["block"]["t"]) == s["steps"]
+    assert s["impact_time"] == pytest.approx(r["block"]["t"][-1] - r["block"]["t"][0], rel=0.05)
     assert r["scene"]["theta0"] == pytest.approx(math.radians(20.0)) and r["attrs"]["seed"] == 1
     energy = r["energy"]
     assert energy["radiated"][-1] > 0  # the far field's dashpots took energy away

@@ -93,7 +93,7 @@ def _impact(args) -> int:
         figures.append(plot_probes(result.tables["probes"], im.PROBES_X_OVER_R,
                                    out / "impact_probes.png"))
     summary = {k: s[k] for k in IMPACT_KEYS}
-    summary.update({k: s[k] for k in ("n_grains", "steps", "seconds", "farfield",
+    summary.update({k: s[k] for k in ("n_grains", "steps", "impact_time", "seconds", "farfield",
                                       "impedance_choice", "stratum_p_wave_speed",
                                       "interrupted")})
     summary["farfield_p_wave_speed"] = s.get("farfield_p_wave_speed")
@@ -105,7 +105,8 @@ def _impact(args) -> int:
     else:
         print(f"Block R = {scene.block_radius} m, m = {scene.block_mass} kg, H = {scene.height} m, "
               f"theta0 = {math.degrees(scene.theta0):g} deg; {s['n_grains']} grains, far field "
-              f"{scene.farfield}, {s['steps']} steps in {s['seconds']:.1f} s")
+              f"{scene.farfield}, {s['steps']} steps ({s['impact_time'] * 1e3:.1f} ms of impact) "
+              f"in {s['seconds']:.1f} s")
         print(f"{'':22}{'DEM-FE':>10}{'BIMPAM':>10}")
         for k in IMPACT_KEYS:
             dem, mac = s[k], b[k]

@@ -343,6 +343,7 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
     if scene.equilibrium_time > 0:
         sim.run(until=At(seconds=sim.time + scene.equilibrium_time), progress=progress)
     stages["equilibrium_seconds"] = _time.perf_counter() - t0
+    stages["equilibrium_steps"] = sim.step
     stages["equilibrium_kinetic_per_grain"] = float(
         0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
     if sim.farfield is not None:
@@ -433,6 +434,7 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     sim.recorders += [block, energy, probes]
     e_start = coupled_energy(sim).total
     z0, v0 = sim.block.position[2], sim.block.velocity.copy()
+    step0, t_start = sim.step, sim.time
 
     def rebounded(s):  # moving up, no longer touched
         return s.block.velocity[2] > 0 and np.linalg.norm(s.block.force) == 0.0
@@ -445,7 +447,8 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
         interrupted = True
     tables = {"block": block.table, "energy": energy.table, "probes": probes.table}
     summary = summarize(prepared, block.table, energy.table, z0, v0, e_start)
-    summary.update({"seconds": _time.perf_counter() - t0, "interrupted": interrupted})
+    summary.update({"seconds": _time.perf_counter() - t0, "interrupted": interrupted,
+                    "steps": sim.step - step0, "impact_time": sim.time - t_start})
     return ImpactRun(prepared, tables, summary, interrupted)
 
 
@@ -480,7 +483,7 @@ def summarize(prepared: Prepared, block, energy, z0: float, v0, e_start: float) 
         "labiouse_me": labiouse_modulus(b.mass * float(az[kz]), scene.height, b.mass, b.radius),
         "energy_error": (last["total"] - e_start) / e_in if last else 0.0,
         "energy": {k: v for k, v in last.items() if k != "t"},
-        "n_grains": len(sim.particles), "steps": sim.step, "dt": sim.dt,
+        "n_grains": len(sim.particles), "dt": sim.dt,
         "farfield": scene.farfield, "impedance_choice": scene.impedance,
         "stratum": prepared.stratum, "stages": prepared.stages,
         **prepared.impedance,
