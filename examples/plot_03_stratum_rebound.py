@@ -25,7 +25,7 @@ from rockimpact.scenes import impact
 from rockimpact.triggers import At
 
 SMOKE = bool(os.environ.get("ROCKIMPACT_SMOKE"))
-parser = argparse.ArgumentParser(description=__doc__.split("\n")[1])
+parser = argparse.ArgumentParser(description="the stratum after the block leaves")
 parser.add_argument("--restitution", type=float, default=1.0)
 parser.add_argument("--farfield", default="fe", choices=["fe", "fd", "rigid"])
 args = parser.parse_args([] if SMOKE else None)  # under pytest/sphinx: the defaults
