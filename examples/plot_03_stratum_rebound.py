@@ -19,7 +19,6 @@ import argparse
 import os
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from rockimpact.scenes import impact
 from rockimpact.triggers import At
@@ -44,12 +43,12 @@ sim, grains = prepared.sim, prepared.sim.particles
 surface = sim.block.position[2] - scene.block_radius  # the block rests on the stratum
 
 
-def mean_overlap(rows):
-    """Mean overlap [m] of the grain-grain contacts among ``rows``."""
-    x, r = grains.position[rows], grains.radius[rows]
-    pairs = cKDTree(x).query_pairs(2.0 * r.max(), output_type="ndarray")
-    overlap = r[pairs[:, 0]] + r[pairs[:, 1]] - np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]],
-                                                               axis=1)
+def mean_overlap(among):
+    """Mean overlap [m] of the grain-grain contacts whose grains are both ``among`` (a mask
+    over rows), from the simulation's contact list."""
+    i, j = sim.contacts.pair_rows(), sim.contacts.partners
+    x, r = grains.position, grains.radius
+    overlap = (r[i] + r[j] - np.linalg.norm(x[j] - x[i], axis=1))[among[i] & among[j]]
     return float(np.mean(overlap[overlap > 0]))
 
 
@@ -58,7 +57,9 @@ by_id = np.argsort(grains.ids)
 z_start = grains.position[by_id, 2]
 upper = z_start > surface - 0.3 * scene.dem_depth
 aside = upper & (np.hypot(*grains.position[by_id, :2].T) > 0.4 * scene.dem_width)
-overlap_upper = mean_overlap(by_id[upper])
+rows_upper = np.zeros(len(grains), bool)
+rows_upper[by_id[upper]] = True
+overlap_upper = mean_overlap(rows_upper)
 
 result = impact.run(scene, prepared=prepared)
 block = result.tables["block"]
