@@ -144,32 +144,27 @@ def test_impact_scene_files_and_bad_input(tmp_path):
     (tmp_path / "bad.toml").write_text("height = 4.9\nblock_radus = 0.45\n")
     with pytest.raises(ParameterError, match=r"unknown scene key\(s\) \['block_radus'\]"):
         ImpactScene.from_toml(tmp_path / "bad.toml")
-    with pytest.raises(ParameterError, match=r"wider than the DEM box \(dem_width 0.8 m\)"):
-        ImpactScene(dem_width=0.8)
-    with pytest.raises(ParameterError, match=r"thinner than one element \(element_size 0.5 m\)"):
-        ImpactScene(thickness=0.25)
-    with pytest.raises(ParameterError, match=r"height must be positive.*\[m\]"):
-        ImpactScene(height=-1.0)
-    with pytest.raises(ParameterError, match=r"farfield must be 'fe', 'fd' or 'rigid'"):
-        ImpactScene(farfield="bem")
-    with pytest.raises(ParameterError, match=r"element_size 0.3 m must divide dem_width 4 \[m\]"):
-        ImpactScene(element_size=0.3)
-    for key, value, message in (("height", "4.9 m", r"height must be a number \[m\], got '4.9 m'"),
-                                ("theta0", "steep", r"theta0 must be a number \[deg\]"),
-                                ("seed", 1.5, r"seed must be a whole number \[-\], got 1.5"),
-                                ("subcycle", True, r"subcycle must be a whole number"),
-                                ("sample_every", 0, r"sample_every must be positive.*\[steps\]"),
-                                ("poisson", 0.6, r"poisson must lie in"),
-                                ("farfield", 3, r"farfield must be text, got 3")):
+    # (scene-file keys, as from_dict reads them; theta0 in degrees)
+    for key, value, message in (
+            ("dem_width", 0.8, r"wider than the DEM box \(dem_width 0.8 m\)"),
+            ("thickness", 0.25, r"thinner than one element \(element_size 0.5 m\)"),
+            ("height", -1.0, r"height must be positive.*\[m\]"),
+            ("farfield", "bem", r"farfield must be 'fe', 'fd' or 'rigid'"),
+            ("element_size", 0.3, r"element_size 0.3 m must divide dem_width 4 \[m\]"),
+            ("restitution", 1.5, r"restitution must lie in \[0.0, 1.0\], got 1.5"),
+            ("scale", "huge", r"scale must be one of \['demo', 'paper'\]"),
+            ("height", "4.9 m", r"height must be a number \[m\], got '4.9 m'"),
+            ("theta0", "steep", r"theta0 must be a number \[deg\]"),
+            ("seed", 1.5, r"seed must be a whole number \[-\], got 1.5"),
+            ("subcycle", True, r"subcycle must be a whole number"),
+            ("sample_every", 0, r"sample_every must be positive.*\[steps\]"),
+            ("poisson", 0.6, r"poisson must lie in"),
+            ("farfield", 3, r"farfield must be text, got 3")):
         with pytest.raises(ParameterError, match=message):
             ImpactScene.from_dict({key: value})
     (tmp_path / "broken.toml").write_text("height =\n")
     with pytest.raises(ParameterError, match=r"broken.toml is not valid TOML.*line 1"):
         ImpactScene.from_toml(tmp_path / "broken.toml")
-    with pytest.raises(ParameterError, match=r"restitution must lie in \[0.0, 1.0\], got 1.5"):
-        ImpactScene(restitution=1.5)
-    with pytest.raises(ParameterError, match=r"scale must be one of \['demo', 'paper'\]"):
-        ImpactScene.from_dict({"scale": "huge"})
     # whole numbers for numbers are stored as floats: the stratum cache key stays the same
     assert ImpactScene.from_dict({"dem_width": 4, "seed": np.int64(1)}) == ImpactScene()
     assert type(ImpactScene.from_dict({"dem_width": 4}).dem_width) is float
