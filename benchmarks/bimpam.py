@@ -50,13 +50,13 @@ def main() -> None:
     assert np.isfinite(out["a_z_peak_g"]).all()
 
     launch = Launch(height=4.9, theta0=math.radians(20))
-    exact = BIMPAM(dt=1.25e-6).solve(launch).summary["a_z_peak_g"]
+    exact = BIMPAM(dt=1.25e-6).solve(launch).summary.a_z_peak_g
     rows = []
     for dt in (4e-5, 2e-5, 1e-5, 5e-6, 2.5e-6):
         m = BIMPAM(dt=dt)
         m.solve(launch)
         t0 = time.perf_counter()
-        a = m.solve(launch).summary["a_z_peak_g"]
+        a = m.solve(launch).summary.a_z_peak_g
         rows.append({"dt": dt, "seconds": time.perf_counter() - t0, "a_z_peak_g": a,
                      "error": abs(a - exact) / exact})
     result = {"single": single, "single_mean_seconds": float(np.mean(list(single.values()))),

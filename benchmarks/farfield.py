@@ -26,13 +26,13 @@ def paper_mesh_timings(scheme: str = "fe") -> dict:
     from rockimpact import ElasticMaterial
     from rockimpact.farfield.absorbing import LysmerKuhlemeyer
     from rockimpact.farfield.mesh import build_far_field_mesh
-    from rockimpact.farfield.solver import FAR_FIELDS
+    from rockimpact.farfield.solver import ElasticFD, ElasticFE
 
     mat = ElasticMaterial(100e6, 0.25, 1720.0)
     t0 = time.perf_counter()
     mesh = build_far_field_mesh(4.0, 4.0, 0.5, thickness=6.0)
     t1 = time.perf_counter()
-    fe = FAR_FIELDS[scheme](mesh, mat, absorber=LysmerKuhlemeyer())
+    fe = {"fe": ElasticFE, "fd": ElasticFD}[scheme](mesh, mat, absorber=LysmerKuhlemeyer())
     t2 = time.perf_counter()
     dt = fe.stable_time_step()
     t3 = time.perf_counter()
@@ -64,13 +64,13 @@ def wave_speed_error(h: float, scheme: str = "fe", duration: float = 0.02) -> di
     from rockimpact import ElasticMaterial
     from rockimpact.farfield.absorbing import LysmerKuhlemeyer
     from rockimpact.farfield.mesh import build_column_mesh
-    from rockimpact.farfield.solver import FAR_FIELDS
+    from rockimpact.farfield.solver import ElasticFD, ElasticFE
     from rockimpact.roles import InterfaceLoads
 
     mat = ElasticMaterial(100e6, 0.25, 1720.0)
     col = build_column_mesh(60.0, h)
-    fe = FAR_FIELDS[scheme](col, mat, absorber=LysmerKuhlemeyer())
-    fe.fixed[fe.dofs_of(np.arange(col.n_nodes), (0, 1))] = True
+    fe = {"fe": ElasticFE, "fd": ElasticFD}[scheme](col, mat, absorber=LysmerKuhlemeyer())
+    fe.fix_dofs(fe.dofs_of(np.arange(col.n_nodes), (0, 1)))
     p = col.mesh.p
     axis = (np.abs(p[0]) + np.abs(p[1])) < 1e-9
     rec = [int(np.flatnonzero(axis & (np.abs(p[2] - z) < 1e-9))[0]) for z in (-10.0, -30.0)]

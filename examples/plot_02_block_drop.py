@@ -14,9 +14,10 @@ from rockimpact.scenes import drop
 
 SMOKE = bool(os.environ.get("ROCKIMPACT_SMOKE"))
 scene = drop.DropScene(settle_time=0.0 if SMOKE else 0.02, max_time=0.01 if SMOKE else 0.15)
-sim, block, energy, summary = drop.run(scene)
-print(f"a_z,peak = {summary['a_z_peak_g']:.1f} g, u_z,max = {summary['u_z_max'] * 1e3:.0f} mm, "
-      f"ledger error {summary['energy_error']:.1e} of E_kin,in")
+result = drop.run(scene)
+block, energy, summary = result.block, result.energy, result.summary
+print(f"a_z,peak = {summary.a_z_peak_g:.1f} g, u_z,max = {summary.u_z_max * 1e3:.0f} mm, "
+      f"ledger error {summary.energy_error:.1e} of E_kin,in")
 
 if __name__ == "__main__" or os.environ.get("SPHINX_GALLERY"):
     import matplotlib.pyplot as plt

@@ -20,13 +20,14 @@ import os
 
 import numpy as np
 
+from rockimpact.farfield import far_field_names
 from rockimpact.scenes import impact
 from rockimpact.triggers import At
 
 SMOKE = bool(os.environ.get("ROCKIMPACT_SMOKE"))
 parser = argparse.ArgumentParser(description="the stratum after the block leaves")
 parser.add_argument("--restitution", type=float, default=1.0)
-parser.add_argument("--farfield", default="fe", choices=["fe", "fd", "rigid"])
+parser.add_argument("--farfield", default="fe", choices=far_field_names())
 args = parser.parse_args([] if SMOKE else None)  # under pytest/sphinx: the defaults
 options = {"restitution": args.restitution, "farfield": args.farfield}
 if SMOKE:

@@ -31,14 +31,14 @@ def test_backends_run_the_same_bodies():
     plain = BIMPAM(dt=1e-4, backend="numpy").solve(launch)
     for col in ("az", "ax", "z", "spin", "xi", "overstress"):
         np.testing.assert_allclose(plain.table[col], fast.table[col], rtol=1e-9, atol=1e-9)
-    assert plain.summary["ended"] == fast.summary["ended"] == "separation"
+    assert plain.summary.ended == fast.summary.ended == "separation"
 
 
 @pytest.mark.parametrize("height", [4.9, 38.6])
 def test_energy_ledger_closes(model, height):
     for theta in THETAS:
         r = model.solve(Launch(height=height, theta0=math.radians(theta)))
-        assert r.summary["energy_error"] < 1e-3, (height, theta, r.summary["energy_error"])
+        assert r.summary.energy_error < 1e-3, (height, theta, r.summary.energy_error)
         led = r.ledger
         balance = (led["e_kin_in"] + led["gravity_work"] - led["kinetic"] - led["rotational"]
                    - led["viscoplastic"] - led["radiation"] - led["slip"] - led["elastic"])
@@ -51,8 +51,8 @@ def test_energy_ledger_closes(model, height):
 def test_halving_the_step_changes_peaks_below_half_a_percent():
     for theta in (0.0, 40.0):
         launch = Launch(height=4.9, theta0=math.radians(theta))
-        coarse = BIMPAM().solve(launch).summary
-        fine = BIMPAM(dt=BIMPAM().dt / 2).solve(launch).summary
+        coarse = BIMPAM().solve(launch).summary.as_dict()
+        fine = BIMPAM(dt=BIMPAM().dt / 2).solve(launch).summary.as_dict()
         for key in ("a_z_peak_g", "a_x_peak_g", "u_z_max"):
             if coarse[key] > 0:
                 assert abs(coarse[key] / fine[key] - 1) < 5e-3, (theta, key)
@@ -60,9 +60,9 @@ def test_halving_the_step_changes_peaks_below_half_a_percent():
 
 def test_separation_and_rest(model):
     fast = model.solve(Launch(height=4.9)).summary
-    assert fast["ended"] == "separation" and 0 < fast["e_z"] < 0.3
+    assert fast.ended == "separation" and 0 < fast.e_z < 0.3
     slow = model.solve(Launch(speed=0.2)).summary
-    assert slow["ended"] == "rest" and slow["e_z"] == 0.0
+    assert slow.ended == "rest" and slow.e_z == 0.0
     table = model.solve(Launch(speed=0.2)).table
     # at rest the soil carries the weight
     assert table["V"][-1] == pytest.approx(model.block.mass * 9.81, rel=0.05)  # slow creep
@@ -71,17 +71,17 @@ def test_separation_and_rest(model):
 def test_vertical_impact_stays_vertical(model):
     r = model.solve(Launch(height=4.9))
     assert np.all(r.table["H"] == 0) and np.all(r.table["x"] == 0)
-    assert r.summary["e_x"] is None and r.summary["rot_energy_ratio"] == 0.0
+    assert r.summary.e_x is None and r.summary.rot_energy_ratio == 0.0
 
 
 def test_the_papers_statements_over_inclination(inclined):
-    az = [s["a_z_peak_g"] for s in inclined]
+    az = [s.a_z_peak_g for s in inclined]
     assert all(b < a for a, b in zip(az, az[1:])), az       # a_z,peak falls with theta0
-    assert all(s["rot_energy_ratio"] < 0.05 for s in inclined[1:])  # sphere: little spin
-    ex = [s["e_x"] for s in inclined[1:]]
+    assert all(s.rot_energy_ratio < 0.05 for s in inclined[1:])  # sphere: little spin
+    ex = [s.e_x for s in inclined[1:]]
     assert max(ex) - min(ex) < 0.15, ex                      # e_x nearly independent of theta0
-    assert all(s["e_z"] < 0.5 * s["e_x"] for s in inclined[1:])  # v_z cut far more than v_x
-    tax = [s["t_ax_peak"] for s in inclined[1:]]
+    assert all(s.e_z < 0.5 * s.e_x for s in inclined[1:])  # v_z cut far more than v_x
+    tax = [s.t_ax_peak for s in inclined[1:]]
     assert all(b > a for a, b in zip(tax, tax[1:]))           # a_x peaks later with theta0
 
 
@@ -100,8 +100,8 @@ def test_batch_matches_single(model):
     out = model.solve_many(9.8, thetas)
     for k, th in enumerate(thetas):
         s = model.solve(Launch(speed=9.8, theta0=th)).summary
-        assert out["a_z_peak_g"][k] == pytest.approx(s["a_z_peak_g"], rel=1e-12)
-        assert out["u_z_max"][k] == pytest.approx(s["u_z_max"], rel=1e-12)
+        assert out["a_z_peak_g"][k] == pytest.approx(s.a_z_peak_g, rel=1e-12)
+        assert out["u_z_max"][k] == pytest.approx(s.u_z_max, rel=1e-12)
 
 
 def test_impact_law_is_mirror_symmetric_and_checks_direction(model):
@@ -111,8 +111,8 @@ def test_impact_law_is_mirror_symmetric_and_checks_direction(model):
     assert res.spin_out[0] == pytest.approx(-res.spin_out[1])
     single = impact_law((0.0, -9.8), model=model)
     direct = model.solve(Launch(speed=9.8)).summary
-    assert single.velocity_out[1] == pytest.approx(direct["v_z_final"])
-    assert single.peak_force == pytest.approx(direct["V_peak"])
+    assert single.velocity_out[1] == pytest.approx(direct.v_z_final)
+    assert single.peak_force == pytest.approx(direct.V_peak)
     with pytest.raises(ParameterError, match="into the stratum"):
         impact_law((1.0, 2.0), model=model)
 
@@ -161,15 +161,15 @@ def test_newton_failure_is_reported_not_returned():
 def test_every_open_choice_runs_and_closes_its_ledger(option, value):
     m = BIMPAM(options=BIMPAMOptions(**{option: value}))
     s = m.solve(Launch(height=4.9, theta0=math.radians(30))).summary
-    assert s["a_z_peak_g"] > 1 and s["energy_error"] < 5e-3, (option, s["energy_error"])
+    assert s.a_z_peak_g > 1 and s.energy_error < 5e-3, (option, s.energy_error)
 
 
 def test_elliptical_block_rotates_more_than_a_sphere():
     launch = Launch(height=4.9, theta0=math.radians(30))
     sphere = BIMPAM().solve(launch).summary
     flat = BIMPAM(MacroBlock(aspect_ratio=1.5, orientation=0.3)).solve(launch).summary
-    assert flat["rot_energy_ratio"] > sphere["rot_energy_ratio"]
-    assert flat["energy_error"] < 1e-3
+    assert flat.rot_energy_ratio > sphere.rot_energy_ratio
+    assert flat.energy_error < 1e-3
 
 
 def test_cli_prints_the_summary(capsys):
@@ -208,14 +208,14 @@ def test_impact_on_a_slope(model):
     slope = math.radians(20)
     r = model.solve(Launch(height=4.9, slope=slope))     # velocity along the normal
     s = r.summary
-    assert s["energy_error"] < 1e-3 and s["ended"] == "separation"
+    assert s.energy_error < 1e-3 and s.ended == "separation"
     x, z = r.table["x"][-1], r.table["z"][-1]
     assert x * math.cos(slope) - z * math.sin(slope) > 0.0   # gravity pulls it down-slope
-    assert s["e_n"] is not None and s["e_t"] is None     # no tangential speed at launch
+    assert s.e_n is not None and s.e_t is None     # no tangential speed at launch
     # the same impact through the impact law: arriving along -n
     v = -Launch(height=4.9).v0 * np.array([math.sin(slope), math.cos(slope)])
     law = impact_law(v, slope=slope, model=model)
-    assert law.velocity_out == pytest.approx([s["v_x_final"], s["v_z_final"]], rel=1e-9)
+    assert law.velocity_out == pytest.approx([s.v_x_final, s.v_z_final], rel=1e-9)
     with pytest.raises(ParameterError, match="down-slope"):
         impact_law((-6.0, -9.0), slope=slope, model=model)
     with pytest.raises(ParameterError, match="up-slope"):
@@ -228,7 +228,7 @@ def test_unloading_stiffness_leaves_the_loading_branch_alone():
     stiff = BIMPAM(options=BIMPAMOptions(unloading_stiffness=3.0)).solve(launch)
     k = int(np.argmax(base.table["az"]))     # loading up to the peak is identical
     np.testing.assert_allclose(stiff.table["az"][:k], base.table["az"][:k], rtol=1e-12)
-    assert stiff.summary["e_z"] < base.summary["e_z"]  # a stiffer unloading returns less
+    assert stiff.summary.e_z < base.summary.e_z  # a stiffer unloading returns less
 
 
 def test_labiouse_modulus_inverts_the_peak_force():

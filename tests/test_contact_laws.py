@@ -7,7 +7,7 @@ import pytest
 
 from rockimpact import (At, HertzMindlin, LinearCoulomb, ParticleState, Plane, Simulation,
                         sphere_block)
-from rockimpact.dem.contact import damping_ratio, restitution_from_damping
+from rockimpact.dem.laws import damping_ratio, restitution_from_damping
 from rockimpact.state import FIXED
 
 from helpers import collide, two_grains

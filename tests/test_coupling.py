@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 
 from rockimpact import ElasticMaterial, LinearCoulomb, ParameterError, ParticleState, Simulation
-from rockimpact.coupling import WallZoneCoupler, coupled_energy, interface_triangles
+from rockimpact.coupling import WallZoneCoupler, coupled_energy
 from rockimpact.dem.block import sphere_block
 from rockimpact.farfield.absorbing import LysmerKuhlemeyer
 from rockimpact.farfield.mesh import ABSORBING_FACES, build_far_field_mesh
-from rockimpact.farfield.solver import FAR_FIELDS
+from rockimpact.farfield.solver import ElasticFD, ElasticFE
+
+FAR_FIELDS = {"fe": ElasticFE, "fd": ElasticFD}
 
 B, DEPTH, H = 1.0, 0.5, 0.25
 BLOCK_MASS, V0 = 40.0, np.array([1.0, 0.0, -5.0])
@@ -45,7 +47,7 @@ def _e_kin0():
 
 def test_interface_walls_cover_the_dem_box_and_face_the_grains():
     mesh = build_far_field_mesh(B, DEPTH, H, thickness=H)
-    nodes, tris = interface_triangles(mesh)
+    nodes, tris = mesh.interface_triangles()
     x = mesh.mesh.p.T[nodes]
     cross = np.cross(x[tris[:, 1]] - x[tris[:, 0]], x[tris[:, 2]] - x[tris[:, 0]])
     area = 0.5 * np.linalg.norm(cross, axis=1)
@@ -59,11 +61,11 @@ class _Recording(WallZoneCoupler):
     """Keeps, each step, the grains' power from the facet kernel and the power that the
     sent nodal forces deliver at the velocities the grains saw."""
 
-    def advance(self, sim, dt):
+    def advance(self, dt):
         self.pairs = getattr(self, "pairs", [])
         sent = -float(np.sum(self.wall.vertex_force * self.wall.vertex_velocity))
         self.pairs.append((self.wall.power, sent))
-        super().advance(sim, dt)
+        super().advance(dt)
 
 
 def test_power_sent_equals_power_received_each_step_and_the_works_cancel():
@@ -149,7 +151,7 @@ def test_impact_scene_files_and_bad_input(tmp_path):
             ("dem_width", 0.8, r"wider than the DEM box \(dem_width 0.8 m\)"),
             ("thickness", 0.25, r"thinner than one element \(element_size 0.5 m\)"),
             ("height", -1.0, r"height must be positive.*\[m\]"),
-            ("farfield", "bem", r"farfield must be 'fe', 'fd' or 'rigid'"),
+            ("farfield", "bem", r"farfield must be one of \['fe', 'fd', 'rigid'\], got 'bem'"),
             ("element_size", 0.3, r"element_size 0.3 m must divide dem_width 4 \[m\]"),
             ("restitution", 1.5, r"restitution must lie in \[0.0, 1.0\], got 1.5"),
             ("scale", "huge", r"scale must be one of \['demo', 'paper'\]"),
@@ -311,7 +313,7 @@ def test_an_interrupted_impact_keeps_what_it_computed(small_impact, stratum_cach
     prepared.sim.operations.append(CtrlC())
     result = im.run(scene, prepared=prepared)
     assert result.interrupted and 35 <= len(result.tables["block"]) <= 41
-    assert result.summary["interrupted"] is True
+    assert result.report["interrupted"] is True
     # the far field's open XDMF file was closed, so its index holds the frames written
     with meshio.xdmf.TimeSeriesReader(str(writer.series.files[0])) as reader:
         reader.read_points_cells()
@@ -326,9 +328,9 @@ def test_fe_and_fd_agree_on_the_demo_scene():
     from rockimpact.scenes.impact import SCALES, ImpactScene, run
 
     out = {ff: run(ImpactScene(**SCALES["demo"], farfield=ff)).summary for ff in ("fe", "fd")}
-    assert out["fd"]["a_z_peak_g"] == pytest.approx(out["fe"]["a_z_peak_g"], rel=3e-2)
-    assert out["fd"]["u_z_max"] == pytest.approx(out["fe"]["u_z_max"], rel=1e-2)
-    assert abs(out["fd"]["energy_error"]) < 0.02 and abs(out["fe"]["energy_error"]) < 0.02
+    assert out["fd"].a_z_peak_g == pytest.approx(out["fe"].a_z_peak_g, rel=3e-2)
+    assert out["fd"].u_z_max == pytest.approx(out["fe"].u_z_max, rel=1e-2)
+    assert abs(out["fd"].energy_error) < 0.02 and abs(out["fe"].energy_error) < 0.02
 
 
 @pytest.mark.validation

@@ -29,7 +29,7 @@ def test_two_grain_collision_example():
 
 def test_block_drop_example():
     m = _load(EXAMPLES[1])
-    assert m.summary["a_z_peak_g"] > 5.0 and m.summary["u_z_max"] > 0.02
+    assert m.summary.a_z_peak_g > 5.0 and m.summary.u_z_max > 0.02
 
 
 def test_stratum_rebound_example(stratum_cache, monkeypatch):

@@ -9,8 +9,10 @@ from rockimpact import ElasticMaterial, NonFiniteError, ParameterError, TimeStep
 from rockimpact.farfield.absorbing import LysmerKuhlemeyer
 from rockimpact.farfield.mesh import build_column_mesh, build_far_field_mesh
 from rockimpact.farfield.operators import element_operator, lumped_mass
-from rockimpact.farfield.solver import FAR_FIELDS, ElasticFE
+from rockimpact.farfield.solver import ElasticFD, ElasticFE
 from rockimpact.roles import InterfaceLoads
+
+FAR_FIELDS = {"fe": ElasticFE, "fd": ElasticFD}
 
 MAT = ElasticMaterial(100e6, 0.25, 1720.0)
 
@@ -100,7 +102,7 @@ def _column(components_free, h=0.25, length=60.0, absorber=True, backend="numba"
     fe = FAR_FIELDS[scheme](col, MAT, absorber=LysmerKuhlemeyer() if absorber else None,
                             backend=backend)
     fixed = [c for c in range(3) if c not in components_free]
-    fe.fixed[fe.dofs_of(np.arange(col.n_nodes), fixed)] = True
+    fe.fix_dofs(fe.dofs_of(np.arange(col.n_nodes), fixed))
     return col, fe
 
 
@@ -231,15 +233,15 @@ def test_geostatic_start_is_in_equilibrium_and_stays_at_rest(scheme):
     weight = fe.mass[2::3].sum() * 9.81
     overburden = MAT.density * 9.81 * 2.0 * 2.0**2  # sigma_v at the DEM box base x its area
     assert state.reactions[2::3].sum() == pytest.approx(weight + overburden, rel=1e-10)
-    switch_to_absorbing(fe, state, LysmerKuhlemeyer())
+    switch_to_absorbing(fe, state.reactions, LysmerKuhlemeyer())
     dt = 0.9 * fe.stable_time_step()
     for _ in range(500):
         fe.advance(dt)
         assert np.abs(fe.v).max() < 1e-9
     sagging = FAR_FIELDS[scheme](m, MAT)
     state = start_geostatic(sagging, 0.9)
-    switch_to_absorbing(sagging, state, LysmerKuhlemeyer())
-    sagging.f_static -= state.reactions  # forget the reactions
+    switch_to_absorbing(sagging, state.reactions, LysmerKuhlemeyer())
+    sagging.add_static_load(-state.reactions)  # forget the reactions
     for _ in range(100):
         sagging.advance(dt)
     assert np.abs(sagging.v).max() > 1e-3  # millimetres per second, a million times more

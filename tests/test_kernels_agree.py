@@ -55,16 +55,16 @@ def test_pair_and_gather_kernels_agree(law):
     shear0 = rng.normal(size=(partners.size, 3)) * 1e-4 * (rng.random((partners.size, 1)) < 0.5)
     P = law.kernel_parameters("grain")
     out = []
-    for k in (kernels, reference):
+    for k, f in ((kernels, kernels.for_law(law)), (reference, reference.for_law(law))):
         shear, pf = shear0.copy(), np.zeros((partners.size, 6))
         active = np.any(shear0 != 0, axis=1).astype(np.uint8)  # the kernels' precondition
         force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-        e = k.pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, active,
-                          force, torque, P, 1e-5, True)
+        e = f.pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, active,
+                          force, torque, P, 1e-5, True, True, True)
         t_offsets, t_pairs = k.transpose_pairs(offsets, partners)
         v, w = vel.copy(), omega.copy()
         pn = np.array([[0.0, 0, 0]])
-        e2 = k.gather_kick(v, w, pos, radius, mass, 1 / mass, 1 / (0.4 * mass * radius**2),
+        e2 = f.gather_kick(v, w, pos, radius, mass, 1 / mass, 1 / (0.4 * mass * radius**2),
                            np.zeros(n, np.uint8), force, torque, t_offsets, t_pairs, pf, pn, np.array([[0.0, 0, 1]]), np.zeros((n, 1, 3)),
                            law.kernel_parameters("rigid"), np.zeros((1, 3)), np.zeros((1, 3)),
                            False, np.array([0, 0, -9.81]), 1e-5, True)
@@ -91,7 +91,7 @@ def test_block_kernel_agrees(law):
     grains = np.flatnonzero(np.linalg.norm(pos - bpos, axis=1) < 0.15 + radius + 0.02)
     shear0 = rng.normal(size=(grains.size, 3)) * 1e-4
     out = []
-    for k in (kernels, reference):
+    for k in (kernels.for_law(law), reference.for_law(law)):
         shear, ef, et, res = shear0.copy(), np.zeros((200, 3)), np.zeros((200, 3)), np.zeros(6)
         e = k.block_forces(pos, vel, omega, radius, mass, grains, shear, bpos,
                            np.array([0.3, 0.0, -2.0]), np.array([0.0, 4.0, 0.0]), 0.15, 50.0,
@@ -115,7 +115,7 @@ def test_facet_kernel_agrees():
     shear0 = rng.normal(size=(grain.size, 3)) * 1e-4 * (rng.random((grain.size, 1)) < 0.5)
     out = []
     law = LinearCoulomb(kn=8.1e6, friction=0.3, restitution=0.8)
-    for k in (kernels, reference):
+    for k in (kernels.for_law(law), reference.for_law(law)):
         shear, ef, et, vf = shear0.copy(), np.zeros((150, 3)), np.zeros((150, 3)), np.zeros_like(wall.vertices)
         e = k.facet_forces(pos, vel, omega, radius, mass, grain, facet, shear, wall.vertices,
                            wall.vertex_velocity, wall.triangles, law.kernel_parameters("rigid"),

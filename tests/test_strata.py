@@ -69,7 +69,7 @@ def test_measurement_sphere_gives_lithostatic_stress_in_a_frictionless_column():
     sim.run(until=At(seconds=0.3))
     assert sim.energy().kinetic < 1e-5 * sim.energy().elastic  # at rest
     centre = (0.5, 0.5, 0.6)
-    m = measure_sphere(sim, centre, 0.35)
+    m = measure_sphere(sim.particles, sim.contacts, centre, 0.35)
     # the grains counted are those whose centres are inside: their mass over V is the
     # sphere's bulk density and their mean height the depth the law refers to
     q = sim.particles

@@ -9,7 +9,7 @@ from .parallel import configure as _configure_threads
 _configure_threads()
 
 from .dem.block import launch_velocity, sphere_block  # noqa: E402
-from .dem.contact import HertzMindlin, LinearCoulomb  # noqa: E402
+from .dem.laws import HertzMindlin, LinearCoulomb  # noqa: E402
 from .dem.walls import FacetWall, Plane, box_planes  # noqa: E402
 from .errors import NonFiniteError, ParameterError, TimeStepError  # noqa: E402
 from .materials import ElasticMaterial, GrainMaterial  # noqa: E402

@@ -20,6 +20,8 @@ import math
 import sys
 from pathlib import Path
 
+from . import constants
+
 
 def _demo(args) -> int:
     from .io import write_results
@@ -27,36 +29,43 @@ def _demo(args) -> int:
 
     scene = drop.DropScene(height=args.height, theta=math.radians(args.theta),
                            max_time=args.max_time)
-    sim, block, energy, summary = drop.run(scene, progress=not args.quiet)
+    result = drop.run(scene, progress=not args.quiet)
+    s = result.summary
     out = Path(args.out)
-    h5 = write_results(out / "demo.h5", {"block": block, "energy": energy},
-                       drop.scene_dict(scene), seed=0, summary=summary)
+    h5 = write_results(out / "demo.h5", {"block": result.block, "energy": result.energy},
+                       drop.scene_dict(scene), seed=0, summary=_flat(
+                           {**s.as_dict(), **result.report}))
     png = out / "demo_block.png"
-    drop.plot(block, png)
-    summary.update({"results": str(h5), "figure": str(png)})
-    summary.update({k: v for k, v in sim.report().items() if k in ("threads", "threading_layer")})
+    drop.plot(result.block, png)
+    summary = {**s.as_dict(), **result.report, "results": str(h5), "figure": str(png)}
+    summary.update({k: v for k, v in result.sim.report().items()
+                    if k in ("threads", "threading_layer")})
     if args.json:
         print(json.dumps(summary))
     else:
+        v0 = math.sqrt(2 * constants.GRAVITY * scene.height)
         print(f"Block R = {scene.block_radius} m, m = {scene.block_mass} kg, H = {scene.height} m "
-              f"(V0 = {math.sqrt(2 * 9.81 * scene.height):.3f} m/s) into {summary['n_grains']} grains")
-        print(f"  peak deceleration a_z,peak = {summary['a_z_peak_g']:.1f} g "
-              f"at t = {summary['t_az_peak'] * 1e3:.1f} ms")
-        print(f"  penetration u_z,max        = {summary['u_z_max'] * 1e3:.1f} mm")
-        print(f"  restitution e_z            = {summary['e_z']:.3f}")
-        print(f"  energy ledger error        = {summary['energy_error']:.2e} of E_kin,in")
-        print(f"  {summary['steps']} steps in {summary['seconds']:.1f} s; results {h5}, figure {png}")
+              f"(V0 = {v0:.3f} m/s) into {summary['n_grains']} grains")
+        print(f"  peak deceleration a_z,peak = {s.a_z_peak_g:.1f} g "
+              f"at t = {s.t_az_peak * 1e3:.1f} ms")
+        print(f"  penetration u_z,max        = {s.u_z_max * 1e3:.1f} mm")
+        print(f"  restitution e_z            = {s.e_z:.3f}")
+        print(f"  energy ledger error        = {s.energy_error:.2e} of E_kin,in")
+        print(f"  {summary['steps']} steps in {summary['seconds']:.1f} s; results {h5}, "
+              f"figure {png}")
     return 0
 
 
-IMPACT_KEYS = ("a_z_peak_g", "t_az_peak", "a_x_peak_g", "t_ax_peak", "u_z_max", "u_x_final",
-               "e_z", "e_x", "rot_energy_ratio", "contact_duration", "energy_error")
+#: The run facts the impact command prints beside the summary.
+IMPACT_REPORT = ("n_grains", "steps", "impact_time", "seconds", "farfield", "impedance_choice",
+                 "stratum_p_wave_speed", "interrupted", "labiouse_me")
 
 
 def _impact(args) -> int:
     from .io import write_results
     from .scenes import impact as im
-    from .scenes.impact_plots import plot_block, plot_energy, plot_probes
+    from .scenes.impact.plots import plot_block, plot_energy, plot_probes
+    from .summary import ImpactSummary
 
     overrides = {k: v for k, v in (("height", args.height), ("farfield", args.farfield))
                  if v is not None}
@@ -77,43 +86,41 @@ def _impact(args) -> int:
 
         sim = prepared.sim
         sim.recorders.append(GrainWriter(out / "paraview", Every(seconds=2e-3)))
-        if sim.farfield is not None:
+        if sim.farfield.mesh is not None:
             sim.recorders.append(FarFieldWriter(out / "paraview" / "farfield.xdmf",
                                                 sim.farfield.mesh, Every(seconds=2e-3)))
     result = im.run(scene, progress=not args.quiet, prepared=prepared)
     bimpam = im.bimpam_beside(scene)
-    s, b = result.summary, bimpam.summary
+    s, r, b = result.summary, result.report, bimpam.summary
     h5 = write_results(out / "impact.h5", {**result.tables, "bimpam": bimpam.table},
-                       im.scene_dict(scene), seed=scene.seed, summary=_flat(s))
+                       im.scene_dict(scene), seed=scene.seed,
+                       summary=_flat({**s.as_dict(), **r}))
     title = (f"H = {scene.height:g} m, theta0 = {math.degrees(scene.theta0):g} deg, "
-             f"far field {scene.farfield} ({s['n_grains']} grains)")
+             f"far field {scene.farfield} ({r['n_grains']} grains)")
     figures = [plot_block(result.tables["block"], bimpam.table, out / "impact_block.png", title),
-               plot_energy(result.tables["energy"], s["e_kin_in"], out / "impact_energy.png")]
+               plot_energy(result.tables["energy"], s.e_kin_in, out / "impact_energy.png")]
     if len(result.tables["probes"]):
         figures.append(plot_probes(result.tables["probes"], im.PROBES_X_OVER_R,
                                    out / "impact_probes.png"))
-    summary = {k: s[k] for k in IMPACT_KEYS}
-    summary.update({k: s[k] for k in ("n_grains", "steps", "impact_time", "seconds", "farfield",
-                                      "impedance_choice", "stratum_p_wave_speed",
-                                      "interrupted")})
-    summary["farfield_p_wave_speed"] = s.get("farfield_p_wave_speed")
-    summary["labiouse_me"] = s["labiouse_me"]
-    summary["bimpam"] = {k: b[k] for k in IMPACT_KEYS}
+    summary = {k: getattr(s, k) for k in ImpactSummary.SHOWN}
+    summary.update({k: r[k] for k in IMPACT_REPORT})
+    summary["farfield_p_wave_speed"] = r.get("farfield_p_wave_speed")
+    summary["bimpam"] = {k: getattr(b, k) for k in ImpactSummary.SHOWN}
     summary.update({"results": str(h5), "figures": [str(f) for f in figures]})
     if args.json:
         print(json.dumps(summary))
     else:
         print(f"Block R = {scene.block_radius} m, m = {scene.block_mass} kg, H = {scene.height} m, "
-              f"theta0 = {math.degrees(scene.theta0):g} deg; {s['n_grains']} grains, far field "
-              f"{scene.farfield}, {s['steps']} steps ({s['impact_time'] * 1e3:.1f} ms of impact) "
-              f"in {s['seconds']:.1f} s")
+              f"theta0 = {math.degrees(scene.theta0):g} deg; {r['n_grains']} grains, far field "
+              f"{scene.farfield}, {r['steps']} steps ({r['impact_time'] * 1e3:.1f} ms of impact) "
+              f"in {r['seconds']:.1f} s")
         print(f"{'':22}{'DEM-FE':>10}{'BIMPAM':>10}")
-        for k in IMPACT_KEYS:
-            dem, mac = s[k], b[k]
+        for k in ImpactSummary.SHOWN:
+            dem, mac = getattr(s, k), getattr(b, k)
             cell = [f"{v:10.4g}" if isinstance(v, (int, float)) else f"{'-':>10}" for v in (dem, mac)]
             print(f"  {k:20}" + "".join(cell))
         print(f"  results: {h5}")
-    return 130 if s["interrupted"] else 0
+    return 130 if result.interrupted else 0
 
 
 def _flat(summary: dict, prefix: str = "") -> dict:
@@ -197,6 +204,7 @@ def _bimpam(args) -> int:
         return _bimpam_sweep(args)
     from .errors import ParameterError
     from .macro import Launch
+    from .summary import ImpactSummary
 
     if args.height is None and args.speed is None:
         args.height = 4.9  # the seed's reference test; Launch refuses both at once
@@ -209,10 +217,8 @@ def _bimpam(args) -> int:
                     spin=args.spin, slope=math.radians(args.slope))
     result = model.solve(launch)
     s = result.summary
-    keys = ("a_z_peak_g", "a_x_peak_g", "t_az_peak", "t_ax_peak", "u_z_max", "u_x_final", "e_z",
-            "e_x", "rot_energy_ratio", "contact_duration", "energy_error")
-    out = {k: (None if s[k] is None else float(s[k])) for k in keys}
-    out.update({"ended": s["ended"], "v0": launch.v0})
+    out = {k: getattr(s, k) for k in ImpactSummary.SHOWN}
+    out.update({"ended": s.ended, "v0": launch.v0})
     if args.out:
         from .io import write_results
 
@@ -220,7 +226,7 @@ def _bimpam(args) -> int:
                  "parameters": model.parameters.as_table(), "options": vars(model.options),
                  "dt": model.dt}
         write_results(args.out, {"block": result.table}, scene, summary={
-            k: v for k, v in s.items() if v is not None})
+            k: v for k, v in s.as_dict().items() if v is not None})
         out["results"] = str(args.out)
     if args.json:
         print(json.dumps(out))
@@ -322,6 +328,8 @@ def main(argv=None) -> int:
     sw.add_argument("--me", type=float, default=15.0, help="plate-load modulus of the "
                     "Labiouse correlation [MPa]")
     sw.add_argument("--out", required=True, help="output folder")
+    from .farfield.backends import far_field_backends, far_field_names
+
     im = sub.add_parser("impact", help="the coupled DEM-far-field impact (the paper's "
                         "five stages) with BIMPAM beside it")
     im.add_argument("scene", nargs="?", default=None, help="scene file (TOML); paper values "
@@ -331,8 +339,9 @@ def main(argv=None) -> int:
     im.add_argument("--scale", choices=["demo", "paper"], default=None,
                     help="DEM box and far field: the paper's (4 m, L = 6 m; the default) or a "
                     "small demo; overrides the file's")
-    im.add_argument("--farfield", choices=["fe", "fd", "rigid"], default=None,
-                    help="far-field backend, or fixed walls (no absorption)")
+    im.add_argument("--farfield", choices=far_field_names(), default=None,
+                    help="far-field backend: " + "; ".join(
+                        f"{b.name}: {b.summary}" for b in far_field_backends()))
     im.add_argument("--paraview", action="store_true", help="also write grain and force VTU "
                     "frames (PVD index) and the far field's XDMF series, every 2 ms")
     im.add_argument("--json", action="store_true", help="print the summary as JSON")

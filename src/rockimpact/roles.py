@@ -1,32 +1,82 @@
 """The abstract base classes of every pluggable role (docs/extending.rst).
 
 A component declares its role by the class it derives from; :class:`~rockimpact.Simulation`
-calls it in that role's phase. Methods take named objects and return named objects.
+calls it in that role's phase. Each class here is the whole contract its callers use:
+nothing outside a component touches its other attributes. Methods take named objects and
+return named objects; units are SI.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable, ClassVar
 
 import numpy as np
 
+if TYPE_CHECKING:  # annotations only: the roles import no engine
+    from .dem.walls import FacetWall
+    from .materials import ElasticMaterial
+
 
 class ContactLaw(ABC):
-    """Forces and torques from contact geometry and history.
+    """The force of one contact, from its geometry and history.
 
-    The law is a set of numbers for the kernels (:meth:`kernel_parameters`), one vector per
-    kind of partner: another grain, or a rigid body (a wall or the block). The kernels in
-    :mod:`rockimpact.dem.kernels` evaluate every law; the law only configures them.
+    A law is one class, a frozen dataclass of its parameters. It supplies four functions as
+    class attributes (``force = staticmethod(my_force)``), written once for the scalar
+    contact and compiled by Numba, and their NumPy twins, vectorised over K contacts:
+
+    ``force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz, r_eff, m_eff, P, dt)``
+        Numba, ``inline="always"``. One contact of overlap ``delta`` > 0 [m] (the kernels
+        call the law only for overlapping pairs), unit normal n from the grain to its
+        partner, relative velocity v of the grain's contact point [m/s], tangential history
+        s [m], effective radius ``r_eff`` [m] and mass ``m_eff`` [kg], the law's parameter
+        vector ``P`` (:meth:`kernel_parameters`) and the step ``dt`` [s]. Returns
+        ``(fx, fy, fz, sx, sy, sz, e_friction, e_damping)``: the force on the grain [N] (its
+        partner receives the opposite), the new history [m], and the energy the contact
+        dissipated in this step by friction and by viscous damping [J].
+    ``force_reference(delta, n, v, s, r_eff, m_eff, P, dt)``
+        Its NumPy twin: ``delta``, ``r_eff``, ``m_eff`` (K,); ``n``, ``v``, ``s`` (K, 3).
+        Returns (force (K, 3), history (K, 3), e_friction, e_damping) with the energies
+        summed over the contacts.
+    ``energy(delta, sx, sy, sz, r_eff, P)``
+        Numba. Elastic energy stored in one contact [J] (0 for ``delta`` <= 0), so that the
+        ledger closes.
+    ``energy_reference(delta, s, r_eff, P)``
+        Its NumPy twin, summed over the contacts.
+
+    The force kernels (:mod:`rockimpact.dem.kernels.forces`) are compiled once per law
+    class with that class's functions inlined: a new law needs no kernel edits.
     """
+
+    force: ClassVar[Callable]
+    force_reference: ClassVar[Callable]
+    energy: ClassVar[Callable]
+    energy_reference: ClassVar[Callable]
 
     @abstractmethod
     def kernel_parameters(self, partner: str) -> np.ndarray:
-        """The (8,) float vector of the kernels for ``partner`` in {"grain", "rigid"}."""
+        """The float vector ``P`` the law's functions read, for a contact with ``partner``
+        in {"grain", "rigid"} (a wall or the block)."""
 
     @abstractmethod
     def critical_time_step(self, radius_min: float, mass_min: float) -> float:
-        """The critical step [s] of the stiffest, lightest contact of the assembly."""
+        """The critical step [s] of the stiffest contact of the lightest grain (radius
+        ``radius_min`` [m], mass ``mass_min`` [kg])."""
+
+    def needs_effective_radius(self) -> bool:
+        """Whether ``force`` reads ``r_eff`` (otherwise the pair kernel passes 0 and saves a
+        division per contact)."""
+        return True
+
+    def needs_effective_mass(self) -> bool:
+        """Whether ``force`` reads ``m_eff`` (dashpots; otherwise 0 is passed)."""
+        return True
+
+    def replace(self, **changes) -> "ContactLaw":
+        """The same law with ``changes`` to its parameters (e.g. ``friction=0.35``)."""
+        return dataclasses.replace(self, **changes)
 
 
 class Generator(ABC):
@@ -53,41 +103,122 @@ class InterfaceLoads:
     forces: np.ndarray
 
 
+@dataclass
+class InterfaceSurface:
+    """The far field's surface that faces the grains, as triangles.
+
+    Attributes
+    ----------
+    nodes : (k,) int array
+        The far-field nodes under the surface's vertices.
+    triangles : (t, 3) int array
+        Vertex indices into ``nodes``, ordered so that (b - a) x (c - a) points towards the
+        grains.
+    positions : (k, 3) float array
+        Where the vertices are now [m].
+    """
+
+    nodes: np.ndarray
+    triangles: np.ndarray
+    positions: np.ndarray
+
+
+@dataclass
+class FarFieldEnergy:
+    """A far field's energy ledger [J]: ``kinetic``, ``strain``, the energy its dashpots
+    absorbed (``dashpot``, radiated) and the ``external_work`` of every load on it (its
+    static loads and the interface's). ``balance`` stays at its initial value."""
+
+    kinetic: float
+    strain: float
+    dashpot: float
+    external_work: float
+
+    @property
+    def balance(self) -> float:
+        return self.kinetic + self.strain + self.dashpot - self.external_work
+
+
 class FarField(ABC):
-    """Advances the elastic continuum around the DEM box by one step."""
+    """The continuum around the DEM box, as the coupler and the recorders use it.
+
+    A backend registers itself by name in :mod:`rockimpact.farfield.backends`, which the
+    command line, the scene checks and the docs read.
+
+    Attributes
+    ----------
+    mesh : FarFieldMesh or None
+        The mesh the fields live on, if any (for ParaView output).
+    """
+
+    mesh = None
 
     @abstractmethod
     def stable_time_step(self) -> float:
-        """Largest stable step of the explicit scheme [s]."""
+        """Largest stable step of its scheme [s] (``math.inf`` if none)."""
 
     @abstractmethod
-    def advance(self, dt: float, loads: InterfaceLoads) -> None:
-        """Advance by ``dt`` [s] under the interface ``loads``."""
+    def interface(self, boundary: str = "interface") -> InterfaceSurface:
+        """The surface ``boundary`` that faces the grains, where it is now."""
+
+    @abstractmethod
+    def node_velocity(self) -> np.ndarray:
+        """Nodal velocities (nn, 3) at the last half step [m/s]."""
+
+    @abstractmethod
+    def node_displacement(self) -> np.ndarray:
+        """Nodal displacements (nn, 3) [m]."""
+
+    @abstractmethod
+    def advance(self, dt: float, loads: InterfaceLoads) -> float:
+        """Advance by ``dt`` [s] under the interface ``loads``; returns their work over the
+        step [J] (the far field's own measure of it, at its mean nodal velocity)."""
+
+    @abstractmethod
+    def energy(self) -> FarFieldEnergy:
+        """The ledger after the last step [J]."""
 
 
 class Absorber(ABC):
-    """Boundary damping of the far field."""
+    """Damping of a lumped-mass far field: a dashpot coefficient per degree of freedom (the
+    far field treats it semi-implicitly, dt/2 C beside the mass)."""
 
     @abstractmethod
-    def damping_forces(self, velocity: np.ndarray) -> np.ndarray:
-        """Nodal dashpot forces [N] for nodal ``velocity`` [m/s]."""
+    def coefficients(self, mesh, material: "ElasticMaterial", mass: np.ndarray) -> np.ndarray:
+        """Dashpot coefficient per dof (3 nn,) [N s/m] for the far field's ``mesh``,
+        ``material`` and lumped ``mass`` per dof (3 nn,) [kg]."""
 
 
 class Coupler(ABC):
-    """Passes grain forces to the far field and the far field's motion back to wall facets."""
+    """Passes grain forces to the far field and the far field's motion back to the walls the
+    grains touch.
+
+    Attributes
+    ----------
+    far_field : FarField
+        The far field it couples.
+    subcycle : int
+        DEM steps per far-field step (the simulation's critical step divides the far
+        field's stable step by it).
+    """
+
+    far_field: FarField
+    subcycle: int = 1
+
+    @property
+    @abstractmethod
+    def walls(self) -> list["FacetWall"]:
+        """The walls the grains see (the simulation adds them to its facet walls)."""
+
+    @property
+    @abstractmethod
+    def work_sent(self) -> float:
+        """Work of the grains on the far field since the start [J]."""
 
     @abstractmethod
-    def send(self, sim) -> InterfaceLoads:
-        """Interface loads from the grains' forces on the wall facets of the last step."""
-
-    @abstractmethod
-    def receive(self, sim) -> None:
-        """Move the wall facets with the far field's interface nodes."""
-
-    def advance(self, sim, dt: float) -> None:
-        """One exchange of a step of ``dt`` [s]: send, advance ``sim.farfield``, receive."""
-        sim.farfield.advance(dt, self.send(sim))
-        self.receive(sim)
+    def advance(self, dt: float) -> None:
+        """One DEM step of ``dt`` [s]: send the walls' loads, advance the far field (when its
+        clock is due), move the walls with it."""
 
 
 class Macroelement(ABC):
@@ -102,7 +233,9 @@ class Recorder(ABC):
     """Samples read-only state when its trigger fires.
 
     Subclasses set ``self.trigger`` (a :class:`~rockimpact.triggers.Trigger`) and implement
-    :meth:`record`; ``Simulation`` calls it with a :class:`~rockimpact.simulation.Snapshot`.
+    :meth:`record`; ``Simulation`` calls it with a :class:`~rockimpact.simulation.Snapshot`,
+    which carries everything a recorder may read (state views, contacts, far-field fields,
+    the energy ledgers).
     """
 
     trigger = None
@@ -118,10 +251,12 @@ class Recorder(ABC):
 
 
 class Operation(ABC):
-    """Changes state when its trigger fires, at the start of a step."""
+    """Changes state or components when its trigger fires, at the start of a step (or at
+    once, through :meth:`rockimpact.Simulation.apply`, between runs)."""
 
     trigger = None
 
     @abstractmethod
     def apply(self, sim) -> None:
-        """Change ``sim``'s state or components."""
+        """Change ``sim``'s state or components through their public attributes (e.g.
+        ``sim.law = ...``); the simulation refreshes what depends on them."""

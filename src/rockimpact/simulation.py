@@ -2,56 +2,55 @@
 
 from __future__ import annotations
 
-import math
 import time as _time
 import warnings
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
-from .dem import kernels as numba_kernels
-from .dem import reference as numpy_kernels
-from .dem.contact import LinearCoulomb
+from . import constants
+from .coupling.energy import CoupledEnergy
+from .dem.checks import check_initial_overlap, critical_time_step, time_step
+from .dem.integrator import VelocityVerlet
+from .dem.interactions import BACKENDS, ContactForces
+from .dem.laws import LinearCoulomb
+from .dem.ledger import EnergyBudget, GrainLedger
 from .dem.neighbours import NeighbourList
-from .dem.reference import elastic_energy as _elastic_energy
 from .dem.walls import FacetWall, Plane
-from .errors import NonFiniteError, ParameterError, TimeStepError, check_positive
-from .roles import ContactLaw, Coupler, FarField, InterfaceLoads, Operation, Recorder
-from .state import FIXED, NO_ROTATION, BlockState, ContactState, ParticleState, read_only
+from .errors import ParameterError, check_positive
+from .flags import NO_ROTATION
+from .progress import ProgressBar
+from .roles import ContactLaw, Coupler, FarField, FarFieldEnergy, InterfaceLoads, Operation, Recorder
+from .state import BlockState, ContactState, ParticleState, read_only
 from .triggers import At, Trigger
 
-BACKENDS = {"numba": numba_kernels, "numpy": numpy_kernels}
+__all__ = ["EnergyBudget", "FarFieldFields", "Simulation", "Snapshot"]
+
+_NO_LOADS = InterfaceLoads(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
 
 
-@dataclass
-class EnergyBudget:
-    """The energy ledger of the grains and the block [J].
+@dataclass(frozen=True)
+class FarFieldFields:
+    """The far field as recorders see it.
 
-    ``balance`` = kinetic + rotational + elastic + potential + friction + damping
-    - wall_work; it stays at its initial value in an exact integration, and ``error`` is
-    its drift since the start of the first run. ``wall_work`` is the work done on the
-    grains by moving facet walls and by grains of prescribed motion (``FIXED``), whose
-    own kinetic and potential energy is left out.
+    Attributes
+    ----------
+    displacement, velocity : (nn, 3) float arrays
+        Nodal displacement [m] and velocity [m/s] (read-only).
+    energy : FarFieldEnergy
+        Its ledger [J].
     """
 
-    kinetic: float
-    rotational: float
-    elastic: float
-    potential: float
-    friction: float
-    damping: float
-    wall_work: float
-    error: float = 0.0
-
-    @property
-    def balance(self) -> float:
-        return (self.kinetic + self.rotational + self.elastic + self.potential + self.friction
-                + self.damping - self.wall_work)
+    displacement: np.ndarray
+    velocity: np.ndarray
+    energy: FarFieldEnergy
 
 
 @dataclass
 class Snapshot:
-    """What recorders see: read-only views of the state at the end of a step.
+    """What recorders see at the end of a step: read-only views of the state, copies of the
+    block, and the energy ledgers on request (computed once per snapshot).
 
     Attributes
     ----------
@@ -62,61 +61,34 @@ class Snapshot:
         [s]
     particles : ParticleState
         Read-only views.
+    contacts : ContactState
+        Read-only views of the pair list, its forces and every history.
     block : BlockState or None
         A copy.
+    farfield : FarFieldFields or None
     """
 
     time: float
     step: int
     dt: float
     particles: ParticleState
+    contacts: ContactState
     block: BlockState | None
-    _sim: "Simulation" = field(repr=False)
-
-    @property
-    def farfield(self):
-        """The far field (its fields are read, not written, by recorders)."""
-        return self._sim.farfield
+    farfield: FarFieldFields | None
+    _energy: Callable[[], EnergyBudget] = field(repr=False)
+    _coupled_energy: Callable[[], CoupledEnergy] = field(repr=False)
 
     def energy(self) -> EnergyBudget:
-        return self._sim.energy()
+        """The grains' and block's ledger [J]."""
+        if not isinstance(self._energy, EnergyBudget):
+            self._energy = self._energy()
+        return self._energy
 
-
-def _time_limit(trigger) -> float | None:
-    """The earliest At(seconds=) that can end a run of ``trigger``, if any."""
-    if isinstance(trigger, At):
-        return trigger.seconds
-    limits = [_time_limit(t) for t in (getattr(trigger, "a", None), getattr(trigger, "b", None))
-              if t is not None]
-    limits = [t for t in limits if t is not None]
-    return min(limits) if limits else None
-
-
-class _Progress:
-    """A tqdm bar on stderr, in simulated milliseconds when the run has a time limit."""
-
-    def __init__(self, until, sim):
-        from tqdm import tqdm
-
-        self.start = sim.time
-        self.end = _time_limit(until)
-        if self.end is not None:
-            self.bar = tqdm(total=round((self.end - sim.time) * 1e3, 3), unit="ms", desc="DEM",
-                            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} ms [{elapsed}<{remaining}]")
-        else:
-            self.bar = tqdm(unit="step", desc="DEM")
-        self.step0 = sim.step
-
-    def update(self, sim):
-        if self.end is not None:
-            self.bar.n = round(min(sim.time, self.end) - self.start, 6) * 1e3
-        else:
-            self.bar.n = sim.step - self.step0
-        self.bar.refresh()
-
-    def close(self, sim):
-        self.update(sim)
-        self.bar.close()
+    def coupled_energy(self) -> CoupledEnergy:
+        """The ledger of grains, block and far field [J]."""
+        if not isinstance(self._coupled_energy, CoupledEnergy):
+            self._coupled_energy = self._coupled_energy()
+        return self._coupled_energy
 
 
 class Simulation:
@@ -127,7 +99,8 @@ class Simulation:
     particles : ParticleState
         The grains (changed in place; re-sorted in space at neighbour rebuilds).
     law : ContactLaw
-        Contact law of every contact (grain-grain, grain-wall, grain-block).
+        Contact law of every contact (grain-grain, grain-wall, grain-block); by default the
+        paper's (K_n/D50 = 90 MPa, k_t/k_n = 0.25, mu = 0.35, no dashpots).
     planes : list of Plane
         Infinite fixed planes.
     facet_walls : list of FacetWall
@@ -151,15 +124,17 @@ class Simulation:
         Accept ``dt`` above the critical step (stability studies only).
     backend : {"numba", "numpy"}
         Compiled kernels or their NumPy reference.
-    farfield, coupler : optional
-        The elastic far field and its coupler (issue of the coupled impact).
+    farfield : FarField, optional
+        The continuum around the grains (by default the coupler's).
+    coupler : Coupler, optional
+        Couples ``farfield`` to the grains; its walls join ``facet_walls``.
     operations, recorders : lists
         Components fired on their triggers.
 
     Notes
     -----
     The phase loop of one step (velocity Verlet, everything synchronised at the step's
-    end)::
+    end; :mod:`rockimpact.dem.integrator`)::
 
         for each step:
             operations whose trigger fires             (change state or components)
@@ -172,64 +147,49 @@ class Simulation:
             non-finite check; recorders whose trigger fires; stop if ``until`` fires
 
     A scene without a block, facets, far field, operations or recorders skips those
-    phases. The tangential spring of a contact grows by v_t(t + dt/2) dt, which is exactly
-    the relative displacement of the drift, so the spring and the motion stay
-    synchronised at every size ratio (Vyas et al. 2025, Comput. Phys. Commun. 310, 109524).
+    phases. Replacing a component through its attribute (``sim.law = ...``) refreshes what
+    depends on it; an operation that changes the grains' masses or flags is followed by
+    :meth:`refresh`.
     """
 
     def __init__(self, particles: ParticleState, law: ContactLaw | None = None,
                  planes: list[Plane] | None = None, facet_walls: list[FacetWall] | None = None,
-                 block: BlockState | None = None, gravity=(0.0, 0.0, -9.81),
-                 dt: float | None = None, safety: float = 0.1, skin: float | None = None,
+                 block: BlockState | None = None,
+                 gravity=(0.0, 0.0, -constants.GRAVITY), dt: float | None = None,
+                 safety: float = 0.1, skin: float | None = None,
                  block_skin: float | None = None, max_initial_overlap: float = 0.05,
                  allow_supercritical: bool = False, backend: str = "numba",
-                 farfield: FarField | None = None,
-                 coupler: Coupler | None = None, operations: list[Operation] | None = None,
+                 farfield: FarField | None = None, coupler: Coupler | None = None,
+                 operations: list[Operation] | None = None,
                  recorders: list[Recorder] | None = None):
         if backend not in BACKENDS:
             raise ParameterError(f"backend must be one of {sorted(BACKENDS)}, got {backend!r}")
         particles.validate()
         self.particles = particles
-        self.law = law if law is not None else LinearCoulomb(kn_over_d=90e6)
         self.planes = list(planes or [])
         self.facet_walls = list(facet_walls or [])
-        for wall in getattr(coupler, "walls", []):  # the coupler's interface is a wall too
-            if not any(wall is w for w in self.facet_walls):
-                self.facet_walls.append(wall)
         self.block = block
         self.gravity = np.asarray(gravity, dtype=np.float64)
         if self.gravity.shape != (3,) or not np.isfinite(self.gravity).all():
             raise ParameterError(f"gravity must be a finite 3-vector [m/s2], got {gravity!r}")
         self.backend = backend
-        self.kernels = BACKENDS[backend]
-        self.farfield, self.coupler = farfield, coupler
+        self._attach_far_field(farfield, coupler)
         self.operations = list(operations or [])
         self.recorders = list(recorders or [])
         self.time = 0.0
         self.step = 0
-        self.friction_energy = 0.0
-        self.damping_energy = 0.0
-        self.wall_work = 0.0
-        self._energy0: float | None = None
         self.wall_seconds = 0.0
-        self._has_ext = block is not None or bool(self.facet_walls)
-        # loads of the block and the facets on the grains, consumed by the gather
-        rows = len(particles) if self._has_ext else 1
-        self._ext_force, self._ext_torque = np.zeros((rows, 3)), np.zeros((rows, 3))
-        self._block_out = np.zeros(6)
-        self._fixed_power = 0.0
+        self.ledger = GrainLedger()
+        law = law if law is not None else LinearCoulomb(kn_over_d=constants.KN_OVER_D50)
+        self.forces = ContactForces(law, self.planes, len(particles),
+                                    block is not None or bool(self.facet_walls), backend)
+        self.integrator = VelocityVerlet(self.gravity, backend)
         self.refresh()
 
-        self.dt_critical = self._critical_time_step()
-        if dt is None:
-            check_positive("safety", safety, "-")
-            dt = safety * self.dt_critical
-        check_positive("dt", dt, "s")
-        if dt > self.dt_critical and not allow_supercritical:
-            raise TimeStepError(
-                f"dt = {dt:.4g} s exceeds the critical time step {self.dt_critical:.4g} s "
-                f"({self._critical_reason}); use dt <= {self.dt_critical:.4g} s")
-        self.dt = float(dt)
+        self.dt_critical, self._critical_reason = critical_time_step(
+            law, particles, self.farfield, self.coupler.subcycle if self.coupler else 1)
+        self.dt = time_step(dt, safety, self.dt_critical, self._critical_reason,
+                            allow_supercritical)
 
         n = len(particles)
         mean_d = 2.0 * float(particles.radius.mean()) if n else 0.1
@@ -241,107 +201,69 @@ class Simulation:
             # list saw it: the block's skin must cover that and its own half
             raise ParameterError(f"block_skin must be >= 2 skin = {2 * self.skin:g} m, "
                                  f"got {block_skin:g} [m]")
-        self.neighbours = NeighbourList(self.skin, block_skin, self.kernels)
+        self.neighbours = NeighbourList(self.skin, block_skin, BACKENDS[backend])
         self.contacts = ContactState(plane_shear=np.zeros((n, len(self.planes), 3)))
         self._rebuild()
-        self._check_initial_overlap(max_initial_overlap)
+        check_initial_overlap(particles, self.contacts, block, self.planes, self.facet_walls,
+                              max_initial_overlap)
         # velocity Verlet starts from the forces of the initial state
         self._contact_forces(0.0)
-        self._gather_kick(0.0)
+        self._kick(0.0)
 
     # ------------------------------------------------------------------ set-up
+    def _attach_far_field(self, farfield, coupler) -> None:
+        if coupler is not None:
+            if farfield is not None and farfield is not coupler.far_field:
+                raise ParameterError("the coupler couples another far field than `farfield`")
+            farfield = coupler.far_field
+            for wall in coupler.walls:  # the coupler's interface is a wall too
+                if not any(wall is w for w in self.facet_walls):
+                    self.facet_walls.append(wall)
+        self.farfield, self.coupler = farfield, coupler
+
+    @property
+    def law(self) -> ContactLaw:
+        """The contact law; assigning a new one takes effect at the next force evaluation
+        (its kernels are compiled, once per law class)."""
+        return self.forces.law
+
+    @law.setter
+    def law(self, law: ContactLaw) -> None:
+        self.forces.law = law
+
     def add_block(self, block: BlockState, max_initial_overlap: float = 0.05) -> None:
         """Create the block in a running scene (the grains keep their contact history)."""
         if self.block is not None:
             raise ParameterError("this simulation already has a block")
-        before = self.energy().balance if self._energy0 is not None else 0.0
+        before = self.energy().balance if self.ledger.start is not None else 0.0
         self.block = block
-        if not self._has_ext:
-            self._has_ext = True
-            self._ext_force = np.zeros((len(self.particles), 3))
-            self._ext_torque = np.zeros((len(self.particles), 3))
+        self.forces.add_external(len(self.particles))
         self.neighbours.rebuild_block(self.particles, self.contacts, block)
-        self._check_initial_overlap(max_initial_overlap)
+        check_initial_overlap(self.particles, self.contacts, block, self.planes,
+                              self.facet_walls, max_initial_overlap)
         self._contact_forces(0.0)
-        self._gather_kick(0.0)
-        if self._energy0 is not None:  # the block brings its own energy into the ledger
-            self._energy0 += self.energy().balance - before
+        self._kick(0.0)
+        if self.ledger.start is not None:  # the block brings its own energy into the ledger
+            self.ledger.start += self.energy().balance - before
+
+    def apply(self, *operations: Operation) -> None:
+        """Apply ``operations`` now, between runs (a scene's change of stage), in order, and
+        refresh what depends on what they changed."""
+        for op in operations:
+            op.apply(self)
+        self.refresh()
 
     def refresh(self) -> None:
-        """Re-read the components' parameters (law, planes, masses, flags). Called after
-        operations fire, so an operation may change the law or the grains' properties."""
+        """Re-read what the grains and components hold (masses, flags, the law's parameters,
+        the planes). Called after rebuilds and after operations fire."""
         p = self.particles
-        self._P_grain = self.law.kernel_parameters("grain")
-        self._P_rigid = self.law.kernel_parameters("rigid")
-        self._plane_point = np.array([q.point for q in self.planes]).reshape(-1, 3)
-        self._plane_normal = np.array([q.normal for q in self.planes]).reshape(-1, 3)
-        self._inv_mass = 1.0 / p.mass
-        self._inv_inertia = 1.0 / p.inertia
-        self._rotate = bool(np.any((p.flags & NO_ROTATION) == 0))
-        self._fixed = np.flatnonzero(p.flags & FIXED)
+        self.integrator.refresh(p)
+        self.forces.refresh(rotate=bool(np.any((p.flags & NO_ROTATION) == 0)))
 
     def _rebuild(self) -> None:
         """Rebuild every neighbour list (grains are re-sorted: row-indexed caches follow)."""
         self.neighbours.rebuild(self.particles, self.contacts, self.facet_walls, self.block)
         self.refresh()
-
-    def _critical_time_step(self) -> float:
-        p = self.particles
-        candidates = []
-        if len(p):
-            i = int(np.argmin(p.mass))
-            candidates.append((self.law.critical_time_step(float(p.radius[i]), float(p.mass[i])),
-                               "lightest grain"))
-        if self.farfield is not None:
-            k = getattr(self.coupler, "subcycle", 1)  # the far field steps k dt at a time
-            candidates.append((self.farfield.stable_time_step() / k, "far field"))
-        if not candidates:
-            raise ParameterError("a simulation needs grains or a far field")
-        dt, self._critical_reason = min(candidates)
-        return float(dt)
-
-    def _check_initial_overlap(self, limit: float) -> None:
-        p, c, b = self.particles, self.contacts, self.block
-        if b is not None and c.block_grains.size:
-            g = c.block_grains
-            over = p.radius[g] + b.radius - np.linalg.norm(p.position[g] - b.position, axis=1)
-            worst = int(np.argmax(over / p.radius[g]))
-            if over[worst] > limit * p.radius[g][worst]:
-                raise ParameterError(
-                    f"the block overlaps grain {p.ids[g[worst]]} by {over[worst]:.4g} m = "
-                    f"{over[worst] / p.radius[g][worst]:.3g} of its radius at the start "
-                    f"(max_initial_overlap = {limit:g} [-])")
-        for k, plane in enumerate(self.planes):
-            dist = (p.position - plane.point) @ plane.normal
-            worst = int(np.argmin(dist / p.radius)) if len(p) else 0
-            if len(p) and dist[worst] < (1.0 - limit) * p.radius[worst]:
-                raise ParameterError(
-                    f"grain {p.ids[worst]} starts {'behind' if dist[worst] < 0 else 'into'} "
-                    f"plane {k}: its centre is {dist[worst]:.4g} m from it, radius "
-                    f"{p.radius[worst]:.4g} m (max_initial_overlap = {limit:g} [-])")
-        for k, (wall, fc) in enumerate(zip(self.facet_walls, c.facets)):
-            if fc.grain.size:
-                _, _, _, d, touching = numpy_kernels.facet_geometry(
-                    p.position, p.radius, fc.grain, fc.facet, wall.vertices, wall.triangles)
-                over = np.where(touching, p.radius[fc.grain] - d, 0.0) / p.radius[fc.grain]
-                worst = int(np.argmax(over))
-                if over[worst] > limit:
-                    raise ParameterError(
-                        f"grain {p.ids[fc.grain[worst]]} overlaps facet wall {k} by "
-                        f"{over[worst]:.3g} of its radius at the start "
-                        f"(max_initial_overlap = {limit:g} [-])")
-        if c.n_pairs == 0:
-            return
-        rows = c.pair_rows()
-        d = np.linalg.norm(p.position[c.partners] - p.position[rows], axis=1)
-        r_small = np.minimum(p.radius[rows], p.radius[c.partners])
-        ratio = (p.radius[rows] + p.radius[c.partners] - d) / r_small
-        worst = int(np.argmax(ratio))
-        if ratio[worst] > limit:
-            raise ParameterError(
-                f"grains {p.ids[rows[worst]]} and {p.ids[c.partners[worst]]} overlap by "
-                f"{ratio[worst] * r_small[worst]:.4g} m = {ratio[worst]:.3g} of the smaller "
-                f"radius at the start (max_initial_overlap = {limit:g} [-])")
 
     # ------------------------------------------------------------------ the loop
     def run(self, until: Trigger | float, progress: bool = False, max_steps: int | None = None):
@@ -351,9 +273,9 @@ class Simulation:
         """
         if not isinstance(until, Trigger):
             until = At(seconds=float(until))
-        if self._energy0 is None:
-            self._energy0 = self.energy().balance
-        bar = _Progress(until, self) if progress else None
+        if self.ledger.start is None:
+            self.ledger.start = self.energy().balance
+        bar = ProgressBar(until, self) if progress else None
         start = _time.perf_counter()
         steps_done = 0
         try:
@@ -401,161 +323,63 @@ class Simulation:
                 fired = True
         if fired:
             self.refresh()
-        self._drift(dt)
+        moved = self.integrator.first_half(dt, self.particles, self.contacts, self.block,
+                                           self.facet_walls, self.step + 1)
+        if moved > 0.5 * self.skin:
+            self._rebuild()
+        elif self.block is not None and self.neighbours.block_moved_too_far(self.block):
+            self.neighbours.rebuild_block(self.particles, self.contacts, self.block)
         self._contact_forces(dt)
         if self.coupler is not None:
-            self.coupler.advance(self, dt)
+            self.coupler.advance(dt)
         elif self.farfield is not None:
-            self.farfield.advance(dt, InterfaceLoads(np.zeros(0, dtype=np.int64), np.zeros((0, 3))))
-        self._gather_kick(dt)
+            self.farfield.advance(dt, _NO_LOADS)
+        self._kick(dt)
         self.step += 1
         self.time += dt
 
-    def _drift(self, dt: float) -> None:
-        """First half-kick and drift of grains, block and facets; rebuild lists if needed."""
-        k, p, c, b = self.kernels, self.particles, self.contacts, self.block
-        dmax2, check = k.drift(p.position, p.velocity, p.angular_velocity, p.force, p.torque,
-                               self._inv_mass, self._inv_inertia, p.flags,
-                               c.reference_position, dt)
-        if not math.isfinite(check):
-            self._raise_non_finite()
-        wall_disp = max([wall.advance(dt) for wall in self.facet_walls], default=0.0)
-        if b is not None:
-            b.velocity += 0.5 * dt * (b.force / b.mass + self.gravity)
-            b.angular_velocity += 0.5 * dt * b.torque / b.inertia
-            b.position += dt * b.velocity
-            b.rotation += dt * b.angular_velocity
-        if math.sqrt(dmax2) > 0.5 * self.skin or wall_disp > 0.5 * self.skin:
-            self._rebuild()
-        elif b is not None and self.neighbours.block_moved_too_far(b):
-            self.neighbours.rebuild_block(p, c, b)
-
     def _contact_forces(self, dt: float) -> None:
-        """Grain-grain, block and facet contacts at the drifted positions (dt = 0: forces
-        only, histories kept)."""
-        k, p, c, b = self.kernels, self.particles, self.contacts, self.block
-        ef, ed = k.pair_forces(p.position, p.velocity, p.angular_velocity, p.radius, p.mass,
-                               c.offsets, c.partners, c.shear, c.pair_force, c.active,
-                               p.force, p.torque, self._P_grain, dt, self._rotate)
-        if b is not None:
-            bf, bd = k.block_forces(p.position, p.velocity, p.angular_velocity, p.radius, p.mass,
-                                    c.block_grains, c.block_shear, b.position, b.velocity,
-                                    b.angular_velocity, b.radius, b.mass, self._P_rigid, dt,
-                                    self._ext_force, self._ext_torque, self._rotate,
-                                    self._block_out)
-            ef += bf
-            ed += bd
-        for wall, fc in zip(self.facet_walls, c.facets):
-            wall.vertex_force[...] = 0.0
-            wf, wd, power = k.facet_forces(p.position, p.velocity, p.angular_velocity, p.radius,
-                                           p.mass, fc.grain, fc.facet, fc.shear, wall.vertices,
-                                           wall.vertex_velocity, wall.triangles, self._P_rigid,
-                                           dt, self._ext_force, self._ext_torque,
-                                           wall.vertex_force, self._rotate)
-            ef += wf
-            ed += wd
-            self.wall_work += wall.book_work(power, dt)
-        self.friction_energy += ef
-        self.damping_energy += ed
+        ef, ed, work = self.forces.compute(dt, self.particles, self.contacts, self.block,
+                                           self.facet_walls)
+        self.ledger.book(friction=ef, damping=ed, wall_work=work)
 
-    def _gather_kick(self, dt: float) -> None:
-        """Resultants and the second half-kick of grains and block."""
-        k, p, c, b = self.kernels, self.particles, self.contacts, self.block
-        ef, ed, check = k.gather_kick(p.velocity, p.angular_velocity, p.position, p.radius,
-                                      p.mass, self._inv_mass, self._inv_inertia, p.flags,
-                                      p.force, p.torque, c.t_offsets, c.t_pairs, c.pair_force,
-                                      self._plane_point, self._plane_normal, c.plane_shear,
-                                      self._P_rigid, self._ext_force, self._ext_torque,
-                                      self._has_ext, self.gravity, dt, self._rotate)
-        if not math.isfinite(check):
-            self._raise_non_finite()
-        self.friction_energy += ef
-        self.damping_energy += ed
-        if self._fixed.size:
-            self._book_fixed_grains(dt)
-        if b is not None:
-            b.force[...] = self._block_out[0:3]
-            b.torque[...] = self._block_out[3:6]
-            b.velocity += 0.5 * dt * (b.force / b.mass + self.gravity)
-            b.angular_velocity += 0.5 * dt * b.torque / b.inertia
-            if not (np.isfinite(b.velocity).all() and np.isfinite(b.position).all()):
-                raise NonFiniteError(f"step {self.step + 1}: block velocity {b.velocity} m/s or "
-                                     f"position {b.position} m is not finite")
-
-    def _book_fixed_grains(self, dt: float) -> None:
-        """Grains of prescribed motion act like moving walls: the power they deliver to the
-        rest, -(contact force on them) . v, integrated by the trapezoidal rule."""
-        p = self.particles
-        power = self.kernels.fixed_power(self._fixed, p.force, p.torque, p.mass, p.velocity,
-                                         p.angular_velocity, self.gravity)
-        self.wall_work += 0.5 * (self._fixed_power + power) * dt
-        self._fixed_power = power
-
-    def _raise_non_finite(self) -> None:
-        p = self.particles
-        for name, arr, unit in (("force", p.force, "N"), ("torque", p.torque, "N m"),
-                                ("velocity", p.velocity, "m/s"), ("position", p.position, "m"),
-                                ("angular_velocity", p.angular_velocity, "rad/s")):
-            bad = ~np.isfinite(arr).all(axis=1)
-            if bad.any():
-                row = int(np.flatnonzero(bad)[0])
-                raise NonFiniteError(
-                    f"step {self.step + 1}: {name} of grain {p.ids[row]} (row {row}) is not "
-                    f"finite: {arr[row]} [{unit}]; the run is stopped")
-        raise NonFiniteError(f"step {self.step + 1}: a non-finite value appeared")
+    def _kick(self, dt: float) -> None:
+        self.integrator.second_half(dt, self.particles, self.contacts, self.block, self.forces,
+                                    self.ledger, self.step + 1)
 
     # ------------------------------------------------------------------ measures
     def snapshot(self) -> Snapshot:
         """Read-only views of the state now."""
-        p = self.particles
-        views = ParticleState(**{name: read_only(getattr(p, name)) for name in p.__dataclass_fields__})
         block = None
         if self.block is not None:
             b = self.block
             block = BlockState(b.position.copy(), b.velocity.copy(), b.radius, b.mass, b.inertia,
                                b.angular_velocity.copy(), b.rotation.copy(), b.force.copy(),
                                b.torque.copy())
-        return Snapshot(self.time, self.step, self.dt, views, block, self)
+        far = None
+        if self.farfield is not None:
+            ff = self.farfield
+            far = FarFieldFields(read_only(ff.node_displacement()), read_only(ff.node_velocity()),
+                                 ff.energy())
+        return Snapshot(self.time, self.step, self.dt, self.particles.view(),
+                        self.contacts.view(), block, far, self.energy, self.coupled_energy)
 
     def elastic_energy(self) -> float:
         """Elastic energy stored in every contact now [J]."""
-        p, c = self.particles, self.contacts
-        e = self.kernels.pair_elastic_energy(p.position, p.radius, c.offsets, c.partners,
-                                             c.shear, self._P_grain)
-        for w in range(len(self.planes)):
-            dist = (p.position - self._plane_point[w]) @ self._plane_normal[w]
-            e += _elastic_energy(p.radius - dist, c.plane_shear[:, w], p.radius, self._P_rigid)
-        b = self.block
-        if b is not None and c.block_grains.size:
-            g = c.block_grains
-            delta = p.radius[g] + b.radius - np.linalg.norm(p.position[g] - b.position, axis=1)
-            e += _elastic_energy(delta, c.block_shear, p.radius[g] * b.radius / (p.radius[g] + b.radius),
-                                 self._P_grain)
-        for wall, fc in zip(self.facet_walls, c.facets):
-            if fc.grain.size:
-                _, _, _, d, touching = numpy_kernels.facet_geometry(
-                    p.position, p.radius, fc.grain, fc.facet, wall.vertices, wall.triangles)
-                delta = np.where(touching, p.radius[fc.grain] - d, 0.0)
-                e += _elastic_energy(delta, fc.shear, p.radius[fc.grain], self._P_rigid)
-        return float(e)
+        return self.forces.elastic_energy(self.particles, self.contacts, self.block,
+                                          self.facet_walls)
 
     def energy(self) -> EnergyBudget:
         """The energy ledger now (grains and block) [J]."""
-        p = self.particles
-        free = (p.flags & FIXED) == 0  # grains of prescribed motion are drivers, booked as work
-        kin = 0.5 * float(np.sum(p.mass[free] * np.sum(p.velocity[free] ** 2, axis=1)))
-        rot = 0.5 * float(np.sum(p.inertia[free] * np.sum(p.angular_velocity[free] ** 2, axis=1)))
-        pot = -float(np.sum(p.mass[free] * (p.position[free] @ self.gravity)))
-        b = self.block
-        if b is not None:
-            kin += 0.5 * b.mass * float(b.velocity @ b.velocity)
-            rot += 0.5 * b.inertia * float(b.angular_velocity @ b.angular_velocity)
-            pot -= b.mass * float(b.position @ self.gravity)
-        budget = EnergyBudget(kin, rot, self.elastic_energy(), pot, self.friction_energy,
-                              self.damping_energy, self.wall_work)
-        if self._energy0 is not None:
-            budget.error = budget.balance - self._energy0
-        return budget
+        return self.ledger.budget(self.particles, self.block, self.gravity,
+                                  self.elastic_energy())
+
+    def coupled_energy(self) -> CoupledEnergy:
+        """The ledger of grains, block and far field now [J] (zero far-field parts without
+        one)."""
+        ff = self.farfield
+        return CoupledEnergy.of(self.energy(), ff.energy() if ff is not None else None,
+                                self.coupler.work_sent if self.coupler is not None else 0.0)
 
     def report(self) -> dict:
         """A summary of the set-up: sizes, time steps, backend, threading."""

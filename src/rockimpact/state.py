@@ -11,8 +11,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .dem.kernels import FIXED, NO_ROTATION  # noqa: F401 (FIXED is re-exported here)
 from .errors import ParameterError, check_positive
+from .flags import FIXED, NO_ROTATION  # noqa: F401 (FIXED is re-exported here)
 
 
 def _vec(a, n, name):
@@ -121,6 +121,10 @@ class ParticleState:
 
     def copy(self) -> "ParticleState":
         return ParticleState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+    def view(self) -> "ParticleState":
+        """Read-only views of every field (what recorders see)."""
+        return ParticleState(**{f.name: read_only(getattr(self, f.name)) for f in fields(self)})
 
 
 @dataclass
@@ -238,6 +242,13 @@ class ContactState:
     def pair_rows(self) -> np.ndarray:
         """The row grain of every pair, (M,) int64."""
         return np.repeat(np.arange(self.offsets.shape[0] - 1), np.diff(self.offsets))
+
+    def view(self) -> "ContactState":
+        """Read-only views of every list and history (what recorders see)."""
+        out = {f.name: read_only(getattr(self, f.name)) for f in fields(self) if f.name != "facets"}
+        facets = [FacetContacts(*(read_only(getattr(fc, f.name)) for f in fields(fc)))
+                  for fc in self.facets]
+        return ContactState(**out, facets=facets)
 
 
 def read_only(arr: np.ndarray) -> np.ndarray:

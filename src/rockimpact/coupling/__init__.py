@@ -2,6 +2,6 @@
 forces and velocities, the coupled energy ledger."""
 
 from .energy import CoupledEnergy, coupled_energy
-from .wallzone import WallZoneCoupler, interface_triangles
+from .wallzone import WallZoneCoupler
 
-__all__ = ["CoupledEnergy", "WallZoneCoupler", "coupled_energy", "interface_triangles"]
+__all__ = ["CoupledEnergy", "WallZoneCoupler", "coupled_energy"]

@@ -4,11 +4,11 @@
              contact damping]  +  [far-field kinetic, strain, radiated (dashpots)
              - work of its static loads (gravity, initial stress, reactions)]
 
-Each part is the discrete ledger of its integrator (simulation.py, farfield/solver.py). The
-two meet at the interface, where the work of the wall on the grains (``interface_dem``) and
-the work of the grains on the far field (``interface_far_field``) cancel when power sent
-equals power received; ``total`` then stays at its initial value, and its drift is the
-energy error of the coupled run.
+Each part is the discrete ledger of its integrator (dem/ledger.py, the far field's own).
+The two meet at the interface, where the work of the wall on the grains (``interface_dem``)
+and the work of the grains on the far field (``interface_far_field``, the coupler's
+``work_sent``) cancel when power sent equals power received; ``total`` then stays at its
+initial value, and its drift is the energy error of the coupled run.
 """
 
 from __future__ import annotations
@@ -42,17 +42,21 @@ class CoupledEnergy:
     def as_dict(self) -> dict:
         return {**asdict(self), "total": self.total}
 
+    @classmethod
+    def of(cls, dem, far=None, work_sent: float = 0.0) -> "CoupledEnergy":
+        """The ledger from the grains' :class:`~rockimpact.dem.ledger.EnergyBudget`, the far
+        field's :class:`~rockimpact.roles.FarFieldEnergy` (None: no far field) and the work
+        the grains sent to it [J]."""
+        if far is None:
+            parts = (0.0, 0.0, 0.0, 0.0)
+            work_sent = 0.0
+        else:
+            parts = (far.kinetic, far.strain, far.dashpot, far.external_work - work_sent)
+        return cls(dem.kinetic, dem.rotational, dem.elastic, dem.potential, dem.friction,
+                   dem.damping, *parts, interface_dem=dem.wall_work,
+                   interface_far_field=work_sent)
+
 
 def coupled_energy(sim) -> CoupledEnergy:
-    """The ledger of ``sim`` now; a simulation without a far field has zero far-field parts."""
-    dem = sim.energy()
-    ff, coupler = sim.farfield, sim.coupler
-    if ff is None:
-        far = (0.0, 0.0, 0.0, 0.0)
-        sent = 0.0
-    else:
-        e = ff.energy()
-        sent = getattr(coupler, "work_sent", 0.0)
-        far = (e.kinetic, e.strain, e.dashpot, e.external_work - sent)
-    return CoupledEnergy(dem.kinetic, dem.rotational, dem.elastic, dem.potential, dem.friction,
-                         dem.damping, *far, interface_dem=dem.wall_work, interface_far_field=sent)
+    """The ledger of ``sim`` now (:meth:`rockimpact.Simulation.coupled_energy`)."""
+    return sim.coupled_energy()

@@ -2,7 +2,7 @@
 
 It is tested against its own candidate grains (dem/neighbours.py). Its contacts use the
 grains' law with the block as a rigid partner of radius R: with the size-scaled linear
-rule k_n = 4 (K_n/D) R*, R* = r R / (r + R) (dem/contact.py); its mass enters the
+rule k_n = 4 (K_n/D) R*, R* = r R / (r + R) (dem/laws/linear.py); its mass enters the
 effective mass m* = m_g m / (m_g + m) of the dashpots.
 """
 
@@ -12,11 +12,12 @@ import math
 
 import numpy as np
 
+from .. import constants
 from ..errors import check_nonnegative, check_range
 from ..state import BlockState
 
 
-def launch_velocity(height: float, theta: float, g: float = 9.81) -> np.ndarray:
+def launch_velocity(height: float, theta: float, g: float = constants.GRAVITY) -> np.ndarray:
     """Velocity (3,) [m/s] of a block that fell ``height`` [m], inclined ``theta`` [rad] from
     the downward vertical towards +x: V0 = sqrt(2 g H)."""
     check_nonnegative("height", height, "m")
@@ -31,3 +32,9 @@ def sphere_block(radius: float, mass: float, position, velocity=(0.0, 0.0, 0.0),
     ``position`` [m] moving with ``velocity`` [m/s]."""
     return BlockState(position=np.asarray(position, float), velocity=np.asarray(velocity, float),
                       radius=radius, mass=mass, angular_velocity=np.asarray(angular_velocity, float))
+
+
+def rebounded(sim) -> bool:
+    """Whether the block of ``sim`` moves up and nothing touches it (an impact's end)."""
+    b = sim.block
+    return b.velocity[2] > 0 and np.linalg.norm(b.force) == 0.0

@@ -1,5 +1,6 @@
-"""Lysmer-Kuhlemeyer viscous boundary (Lysmer & Kuhlemeyer 1969, J. Eng. Mech. Div. ASCE 95,
-859-877).
+"""Damping of the far field: the Lysmer-Kuhlemeyer viscous boundary (Lysmer & Kuhlemeyer
+1969, J. Eng. Mech. Div. ASCE 95, 859-877), and the mass-proportional damping with which a
+scene lets the far field settle before the impact.
 
 The boundary applies the traction t = -rho c_p (v.n) n - rho c_s (v - (v.n) n) on the
 absorbing faces (n the outward normal): a plane wave at normal incidence leaves without
@@ -13,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, check_positive
 from ..materials import ElasticMaterial
 from ..roles import Absorber
 
@@ -34,8 +35,8 @@ class LysmerKuhlemeyer(Absorber):
     normal_factor: float = 1.0
     shear_factor: float = 1.0
 
-    def coefficients(self, mesh, material: ElasticMaterial) -> np.ndarray:
-        """Dashpot coefficient per dof (3 nn,) [N s/m]."""
+    def coefficients(self, mesh, material: ElasticMaterial, mass: np.ndarray) -> np.ndarray:
+        """Dashpot coefficient per dof (3 nn,) [N s/m] (``mass`` is not used)."""
         c = np.zeros((mesh.n_nodes, 3))
         zp = self.normal_factor * material.density * material.p_wave_speed
         zs = self.shear_factor * material.density * material.s_wave_speed
@@ -50,9 +51,24 @@ class LysmerKuhlemeyer(Absorber):
             block = zs + (zp - zs) * normals**2  # diagonal of zp nn^T + zs (I - nn^T)
             for corner in nodes:
                 np.add.at(c, corner, share[:, None] * block)
-        self._c = c.ravel()
-        return self._c
+        return c.ravel()
 
-    def damping_forces(self, velocity: np.ndarray) -> np.ndarray:
-        """-C v [N] for nodal ``velocity`` (3 nn,) [m/s]."""
-        return -self._c * velocity
+
+@dataclass
+class MassProportionalDamping(Absorber):
+    """c = omega m at every dof: a damping of ratio omega / (2 omega_k) for a mode of
+    circular frequency omega_k, used to let a far field settle (then replaced).
+
+    Parameters
+    ----------
+    omega : float
+        [1/s].
+    """
+
+    omega: float
+
+    def __post_init__(self):
+        check_positive("omega", self.omega, "1/s")
+
+    def coefficients(self, mesh, material: ElasticMaterial, mass: np.ndarray) -> np.ndarray:
+        return self.omega * np.asarray(mass, dtype=float)

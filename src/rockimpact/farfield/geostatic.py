@@ -23,13 +23,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import constants
 from ..errors import ParameterError, check_positive
+from ..roles import Operation
 from .mesh import ABSORBING_FACES
 
 _GAUSS = np.array([-1.0, 1.0]) / np.sqrt(3.0)
 
 
-def geostatic_stress(z, density: float, k0: float, g: float = 9.81) -> np.ndarray:
+def geostatic_stress(z, density: float, k0: float, g: float = constants.GRAVITY) -> np.ndarray:
     """sigma0 (..., 3, 3) [Pa] at heights ``z`` [m] (z <= 0), tension positive."""
     sigma_v = density * g * np.minimum(np.asarray(z, dtype=float), 0.0)
     out = np.zeros(np.shape(z) + (3, 3))
@@ -38,76 +40,31 @@ def geostatic_stress(z, density: float, k0: float, g: float = 9.81) -> np.ndarra
     return out
 
 
-def initial_stress_force(far_field, k0: float, g: float = 9.81) -> np.ndarray:
-    """f_sigma0 = int B^T sigma0 dV per dof [N]: 2 x 2 x 2 Gauss points for hexahedra
-    (exact for the linear sigma0), the centroid of each constant-strain tetrahedron of the
-    FD zones' overlays."""
+def initial_stress_force(far_field, k0: float, g: float = constants.GRAVITY) -> np.ndarray:
+    """f_sigma0 = int B^T sigma0 dV per dof [N], by the far field's discretisation's
+    quadrature (2 x 2 x 2 Gauss points for hexahedra, exact for the linear sigma0; the
+    centroid of each constant-strain tetrahedron of the FD zones' overlays)."""
     mesh, rho = far_field.mesh.mesh, far_field.material.density
     t = mesh.t.T
     corners = mesh.p.T[t]
     f = np.zeros(far_field.n_dofs)
-    if far_field.scheme == "fd" or t.shape[1] == 4:
-        points, weights, grads = _tet_quadrature(corners, far_field.scheme == "fd",
-                                                 far_field.operator.group)
-    else:
-        points, weights, grads = _hex_quadrature(corners)
+    points, weights, grads = far_field.discretisation.quadrature(corners,
+                                                                 far_field.operator.group)
     sigma = geostatic_stress(points[..., 2], rho, k0, g)  # (ne, q, 3, 3)
     fe = np.einsum("eq,eqij,eqaj->eai", weights, sigma, grads).reshape(len(t), -1)
     np.add.at(f, far_field.operator.dofs, fe)
     return f
 
 
-def _hex_quadrature(corners):
-    lo, hi = corners.min(axis=1), corners.max(axis=1)
-    half = 0.5 * (hi - lo)
-    centre = 0.5 * (lo + hi)
-    signs = np.sign(corners - centre[:, None, :])  # (ne, 8, 3)
-    xi = np.array([[a, b, c] for a in _GAUSS for b in _GAUSS for c in _GAUSS])  # (8, 3)
-    points = centre[:, None, :] + xi[None] * half[:, None, :]
-    factors = 1.0 + signs[:, None, :, :] * xi[None, :, None, :]  # (ne, q, a, k)
-    grads = np.empty(factors.shape)
-    for k in range(3):
-        o = [l for l in range(3) if l != k]
-        grads[..., k] = 0.125 * signs[:, None, :, k] * factors[..., o[0]] * factors[..., o[1]] / half[:, None, None, k]
-    weights = np.repeat(np.prod(half, axis=1)[:, None], 8, axis=1)
-    return points, weights, grads
-
-
-def _tet_quadrature(corners, zones: bool, group):
-    """Centroid rule over tetrahedra: the tets themselves (tet4), or the two overlays of five
-    tets of each FD zone, each overlay weighted 1/2. Elements of one shape (``group``) share
-    their tetrahedra, volumes and gradients."""
-    from .operators import _flac_overlays, _tet_gradients
-
-    ne, nn = corners.shape[:2]
-    q = 10 if zones else 1
-    points = np.empty((ne, q, 3))
-    weights = np.empty((ne, q))
-    grads = np.zeros((ne, q, nn, 3))
-    for g in np.unique(group):
-        members = np.flatnonzero(group == g)
-        c0 = corners[members[0]]
-        if zones:
-            signs = np.sign(c0 - 0.5 * (c0.min(axis=0) + c0.max(axis=0)))
-            tets, share = [t for overlay in _flac_overlays(signs) for t in overlay], 0.5
-        else:
-            tets, share = [list(range(4))], 1.0
-        for m, tet in enumerate(tets):
-            grad, volume = _tet_gradients(c0[tet])
-            points[members, m] = corners[members][:, tet].mean(axis=1)
-            weights[members, m] = share * volume
-            grads[np.ix_(members, [m], tet)] = grad
-    return points, weights, grads
-
-
-def gravity_force(far_field, g: float = 9.81) -> np.ndarray:
+def gravity_force(far_field, g: float = constants.GRAVITY) -> np.ndarray:
     """f_g = -m g e_z per dof [N] (the lumped masses; consistent for box hexahedra)."""
     f = np.zeros(far_field.n_dofs)
     f[2::3] = -far_field.mass[2::3] * g
     return f
 
 
-def interface_traction(far_field, k0: float, g: float = 9.81, boundary: str = "interface") -> np.ndarray:
+def interface_traction(far_field, k0: float, g: float = constants.GRAVITY,
+                       boundary: str = "interface") -> np.ndarray:
     """f_t = int (sigma0 n) . N dS over the quads of ``boundary`` (n out of the far field),
     2 x 2 Gauss points with bilinear N: the load the settled DEM puts on the interface [N]."""
     mesh = far_field.mesh
@@ -149,12 +106,13 @@ class GeostaticState:
     reactions: np.ndarray
 
 
-def start_geostatic(far_field, k0: float, g: float = 9.81, interface_load: bool = True) -> GeostaticState:
+def start_geostatic(far_field, k0: float, g: float = constants.GRAVITY,
+                    interface_load: bool = True) -> GeostaticState:
     """Put the far field in its K0 initial state with the absorbing faces fixed.
 
-    Sets ``far_field.f_static`` = f_g + f_t - f_sigma0 (f_t only if ``interface_load``,
-    i.e. when the DEM is not coupled yet) and fixes the absorbing faces; returns the
-    equilibrium check and the reactions.
+    Sets the far field's static load to f_g + f_t - f_sigma0 (f_t only if
+    ``interface_load``, i.e. when the DEM is not coupled yet) and fixes the absorbing faces;
+    returns the equilibrium check and the reactions.
     """
     check_positive("k0", k0, "-")
     for face in ABSORBING_FACES:
@@ -163,10 +121,10 @@ def start_geostatic(far_field, k0: float, g: float = 9.81, interface_load: bool 
     static = gravity_force(far_field, g) - f_sigma
     if interface_load:
         static += interface_traction(far_field, k0, g)
-    far_field.f_static = static
-    free = ~far_field.fixed
-    residual = float(np.abs(static[free]).max() / np.abs(f_sigma).max())
-    reactions = np.where(far_field.fixed, -static, 0.0)
+    far_field.set_static_load(static)
+    fixed = far_field.fixed_dofs()
+    residual = float(np.abs(static[~fixed]).max() / np.abs(f_sigma).max())
+    reactions = np.where(fixed, -static, 0.0)
     return GeostaticState(float(k0), residual, reactions)
 
 
@@ -178,12 +136,24 @@ def edge_nodes(mesh) -> np.ndarray:
     return np.flatnonzero(counts >= 2)
 
 
-def switch_to_absorbing(far_field, state: GeostaticState, absorber) -> None:
-    """Stage iv: free the absorbing faces, apply the recorded reactions as constant forces,
-    install the dashpots, keep the face edges pinned."""
-    was_fixed = far_field.fixed.copy()
-    far_field.fixed[...] = False
-    far_field.fixed[far_field.dofs_of(edge_nodes(far_field.mesh))] = True
-    far_field.f_static = far_field.f_static + np.where(was_fixed & ~far_field.fixed, state.reactions, 0.0)
-    far_field.absorber = absorber
-    far_field.damping = absorber.coefficients(far_field.mesh, far_field.material)
+def switch_to_absorbing(far_field, reactions: np.ndarray, absorber) -> None:
+    """Stage iv: free the absorbing faces, apply the ``reactions`` [N] they carried as
+    constant forces, keep the face edges pinned, and install the ``absorber``'s dashpots
+    (in place of any settling damping)."""
+    freed = far_field.release(keep=far_field.dofs_of(edge_nodes(far_field.mesh)))
+    far_field.add_static_load(np.where(freed, reactions, 0.0))
+    far_field.set_damping(absorber)
+
+
+class SwitchToAbsorbing(Operation):
+    """Stage iv on the simulation's far field: the reactions its fixed faces carry in the
+    present state (K u - f_static there: the far field's weight and initial stress, the
+    grains' weight, the strain of stage iii) become constant forces, the faces are freed
+    but for their edges, and the ``absorber``'s dashpots replace the settling damping."""
+
+    def __init__(self, absorber, trigger=None):
+        self.absorber, self.trigger = absorber, trigger
+
+    def apply(self, sim) -> None:
+        ff = sim.farfield
+        switch_to_absorbing(ff, ff.reactions(), self.absorber)

@@ -11,7 +11,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from ..dem.kernels import group_by_key
+from ..sorting import group_by_key
 
 _opts = dict(cache=True, error_model="numpy", fastmath={"contract"})
 

@@ -92,6 +92,26 @@ class FarFieldMesh:
         lo, hi = self.mesh.p.min(axis=1), self.mesh.p.max(axis=1)
         return float(np.prod(hi - lo) - self.dem_width**2 * self.dem_depth)
 
+    def interface_triangles(self, boundary: str = "interface"):
+        """(nodes, triangles): the sorted nodes of ``boundary`` and its faces as triangles of
+        local vertex indices, each quad (a, b, c, d) split as (a, b, c), (a, c, d), ordered
+        so that (b - a) x (c - a) points out of the far field (into the DEM box)."""
+        faces = self.mesh.facets[:, self.boundaries[boundary]].T  # cyclic around each face
+        nodes = np.unique(faces)
+        local = np.searchsorted(nodes, faces)
+        if faces.shape[1] == 4:
+            tris = np.concatenate([local[:, [0, 1, 2]], local[:, [0, 2, 3]]])
+            normals = np.concatenate([self.facet_normals(boundary)] * 2)
+        elif faces.shape[1] == 3:
+            tris, normals = local, self.facet_normals(boundary)
+        else:
+            raise ParameterError(f"interface faces must have 3 or 4 nodes, got {faces.shape[1]}")
+        x = self.mesh.p.T[nodes]
+        cross = np.cross(x[tris[:, 1]] - x[tris[:, 0]], x[tris[:, 2]] - x[tris[:, 0]])
+        flip = np.einsum("kd,kd->k", cross, normals) < 0
+        tris[flip] = tris[flip][:, [0, 2, 1]]
+        return nodes, tris
+
     def save(self, path) -> Path:
         """Write the mesh with meshio (any format it knows, e.g. .vtu, .xdmf, .msh); the
         boundaries travel as a facet-index sidecar ``<path>.boundaries.npz``."""

@@ -15,7 +15,9 @@ paper's mesh (reference/far_field.md, 1.6).
 
 The structured finite-difference backend of the paper (FLAC3D's mixed-discretisation zones)
 is linear too: its zone operator is built here as a 24 x 24 matrix and runs in the same
-element-by-element kernel and integrator (``scheme="fd"``).
+element-by-element kernel and integrator. Each discretisation is an object
+(:class:`Elements`, :class:`FlacZones`) that supplies its element matrices and the
+quadrature of its initial stress.
 
 Degrees of freedom are node-major: dof = 3 node + component.
 """
@@ -23,6 +25,7 @@ Degrees of freedom are node-major: dof = 3 node + component.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,35 +171,133 @@ class ElementOperator:
         return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_dofs, self.n_dofs))
 
 
-def element_operator(mesh, material: ElasticMaterial, scheme: str = "fe") -> ElementOperator:
-    """The element operator of a hex8 or tet4 scikit-fem mesh for ``material``;
-    ``scheme="fd"`` gives the FLAC-style zone operator on hexahedra."""
-    lam, mu = material.lame_lambda, material.shear_modulus
-    t = mesh.t.T.astype(np.int64)  # (ne, nn)
-    corners = mesh.p.T[t]  # (ne, nn, 3)
-    relative = corners - corners[:, :1, :]
-    scale = float(np.abs(relative).max()) or 1.0
-    key = np.round(relative.reshape(len(t), -1) / scale, 9)
-    shapes, group = np.unique(key, axis=0, return_inverse=True)
-    first = np.array([np.flatnonzero(group == g)[0] for g in range(len(shapes))])
-    if scheme not in ("fe", "fd"):
-        raise ParameterError(f"scheme must be 'fe' or 'fd', got {scheme!r}")
-    if scheme == "fd":
-        if t.shape[1] != 8:
+class Discretisation(ABC):
+    """How the continuum is discretised on a mesh: the stiffness matrix of one element (or
+    zone) and the quadrature with which its initial stress becomes nodal forces. The
+    far field's integrator, mass and dashpots are the same for every discretisation.
+
+    Attributes
+    ----------
+    name : str
+        Its short name (the far-field backend's, e.g. "fe").
+    """
+
+    name: str = ""
+
+    @abstractmethod
+    def element_matrix(self, corners: np.ndarray, lam: float, mu: float):
+        """(K_e (3 nn, 3 nn) [N/m], volume [m3]) of the element with ``corners`` (nn, 3) [m]
+        for the Lame constants ``lam`` and ``mu`` [Pa]."""
+
+    @abstractmethod
+    def quadrature(self, corners: np.ndarray, group: np.ndarray):
+        """Points (ne, q, 3) [m], weights (ne, q) [m3] and shape-function gradients
+        (ne, q, nn, 3) [1/m] of every element (``corners`` (ne, nn, 3); ``group`` the shape
+        of each, as :class:`ElementOperator` keeps it): int_e B^T sigma dV = sum_q w B^T
+        sigma(x_q)."""
+
+    def operator(self, mesh, material: ElasticMaterial) -> "ElementOperator":
+        """The element operator of the scikit-fem ``mesh`` for ``material``: one matrix per
+        element shape."""
+        lam, mu = material.lame_lambda, material.shear_modulus
+        t = mesh.t.T.astype(np.int64)  # (ne, nn)
+        corners = mesh.p.T[t]  # (ne, nn, 3)
+        relative = corners - corners[:, :1, :]
+        scale = float(np.abs(relative).max()) or 1.0
+        key = np.round(relative.reshape(len(t), -1) / scale, 9)
+        shapes, group = np.unique(key, axis=0, return_inverse=True)
+        first = np.array([np.flatnonzero(group == g)[0] for g in range(len(shapes))])
+        made = [self.element_matrix(corners[e], lam, mu) for e in first]
+        matrices = np.stack([m for m, _ in made])
+        volumes = np.array([v for _, v in made])[group]
+        dofs = (3 * t[:, :, None] + np.arange(3)).reshape(len(t), -1)
+        return ElementOperator(dofs, group.astype(np.int64).ravel(), matrices, volumes,
+                               3 * mesh.p.shape[1])
+
+
+class Elements(Discretisation):
+    """Finite elements: trilinear hexahedra (axis-aligned boxes, 2 x 2 x 2 Gauss points) or
+    linear tetrahedra (one point, exact), by the mesh's element."""
+
+    name = "fe"
+
+    def element_matrix(self, corners, lam, mu):
+        if corners.shape[0] == 8:
+            return _hex_matrix(corners, lam, mu)
+        if corners.shape[0] == 4:
+            return _tet_matrix(corners, lam, mu)
+        raise ParameterError(f"elements with {corners.shape[0]} nodes are not supported "
+                             "(hex8, tet4)")
+
+    def quadrature(self, corners, group):
+        if corners.shape[1] == 4:
+            return _tet_quadrature(corners, False, group)
+        return _hex_quadrature(corners)
+
+
+class FlacZones(Discretisation):
+    """The FLAC-style zones of the source paper's finite-difference far field: each
+    hexahedral zone two overlays of five constant-strain tetrahedra with mixed
+    discretisation (:func:`_flac_zone_matrix`)."""
+
+    name = "fd"
+
+    def element_matrix(self, corners, lam, mu):
+        if corners.shape[0] != 8:
             raise ParameterError("the FD zone operator needs hexahedral zones (kind='hex')")
-        build = _flac_zone_matrix
-    elif t.shape[1] == 8:
-        build = _hex_matrix
-    elif t.shape[1] == 4:
-        build = _tet_matrix
-    else:
-        raise ParameterError(f"elements with {t.shape[1]} nodes are not supported (hex8, tet4)")
-    made = [build(corners[e], lam, mu) for e in first]
-    matrices = np.stack([m for m, _ in made])
-    volumes = np.array([v for _, v in made])[group]
-    dofs = (3 * t[:, :, None] + np.arange(3)).reshape(len(t), -1)
-    return ElementOperator(dofs, group.astype(np.int64).ravel(), matrices, volumes,
-                           3 * mesh.p.shape[1])
+        return _flac_zone_matrix(corners, lam, mu)
+
+    def quadrature(self, corners, group):
+        return _tet_quadrature(corners, True, group)
+
+
+def element_operator(mesh, material: ElasticMaterial,
+                     discretisation: Discretisation | None = None) -> ElementOperator:
+    """The element operator of a hex8 or tet4 scikit-fem mesh for ``material`` under
+    ``discretisation`` (finite :class:`Elements` by default)."""
+    return (discretisation or Elements()).operator(mesh, material)
+
+
+def _hex_quadrature(corners):
+    """2 x 2 x 2 Gauss points of every axis-aligned box (exact for a linear stress)."""
+    lo, hi = corners.min(axis=1), corners.max(axis=1)
+    half = 0.5 * (hi - lo)
+    centre = 0.5 * (lo + hi)
+    signs = np.sign(corners - centre[:, None, :])  # (ne, 8, 3)
+    xi = np.array([[a, b, c] for a in _GAUSS for b in _GAUSS for c in _GAUSS])  # (8, 3)
+    points = centre[:, None, :] + xi[None] * half[:, None, :]
+    factors = 1.0 + signs[:, None, :, :] * xi[None, :, None, :]  # (ne, q, a, k)
+    grads = np.empty(factors.shape)
+    for k in range(3):
+        o = [l for l in range(3) if l != k]
+        grads[..., k] = 0.125 * signs[:, None, :, k] * factors[..., o[0]] * factors[..., o[1]] / half[:, None, None, k]
+    weights = np.repeat(np.prod(half, axis=1)[:, None], 8, axis=1)
+    return points, weights, grads
+
+
+def _tet_quadrature(corners, zones: bool, group):
+    """Centroid rule over tetrahedra: the tets themselves (tet4), or the two overlays of five
+    tets of each FD zone, each overlay weighted 1/2. Elements of one shape (``group``) share
+    their tetrahedra, volumes and gradients."""
+    ne, nn = corners.shape[:2]
+    q = 10 if zones else 1
+    points = np.empty((ne, q, 3))
+    weights = np.empty((ne, q))
+    grads = np.zeros((ne, q, nn, 3))
+    for g in np.unique(group):
+        members = np.flatnonzero(group == g)
+        c0 = corners[members[0]]
+        if zones:
+            signs = np.sign(c0 - 0.5 * (c0.min(axis=0) + c0.max(axis=0)))
+            tets, share = [t for overlay in _flac_overlays(signs) for t in overlay], 0.5
+        else:
+            tets, share = [list(range(4))], 1.0
+        for m, tet in enumerate(tets):
+            grad, volume = _tet_gradients(c0[tet])
+            points[members, m] = corners[members][:, tet].mean(axis=1)
+            weights[members, m] = share * volume
+            grads[np.ix_(members, [m], tet)] = grad
+    return points, weights, grads
 
 
 def lumped_mass(mesh, density: float, volumes: np.ndarray) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dem.reference import group_by_key
+from ..sorting import group_by_key_reference as group_by_key
 
 
 def transpose_dofs(dofs, n_dofs):

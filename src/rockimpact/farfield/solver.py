@@ -20,33 +20,17 @@ so kinetic + strain + dashpot - work stays at its initial value to round-off.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..errors import NonFiniteError, ParameterError, TimeStepError, check_positive
 from ..materials import ElasticMaterial
-from ..roles import Absorber, FarField, InterfaceLoads
+from ..roles import Absorber, FarField, FarFieldEnergy, InterfaceLoads, InterfaceSurface
 from . import kernels as numba_kernels
 from . import reference as numpy_kernels
 from .mesh import FarFieldMesh
-from .operators import element_operator, lumped_mass, stable_time_step
+from .operators import Discretisation, Elements, FlacZones, lumped_mass, stable_time_step
 
 BACKENDS = {"numba": numba_kernels, "numpy": numpy_kernels}
-
-
-@dataclass
-class FarFieldEnergy:
-    """The far field's energy ledger [J] (see the module docstring)."""
-
-    kinetic: float
-    strain: float
-    dashpot: float
-    external_work: float
-
-    @property
-    def balance(self) -> float:
-        return self.kinetic + self.strain + self.dashpot - self.external_work
 
 
 class ElasticFE(FarField):
@@ -59,28 +43,37 @@ class ElasticFE(FarField):
     material : ElasticMaterial
         E [Pa], nu [-], rho [kg/m3] (the paper: 100 MPa, 0.25, 1720).
     absorber : Absorber, optional
-        Dashpots on the absorbing faces (``LysmerKuhlemeyer()``).
+        Damping of the far field (``LysmerKuhlemeyer()`` dashpots on its absorbing faces).
     backend : {"numba", "numpy"}
         Kernels of the internal force.
+    discretisation : Discretisation, optional
+        The spatial operator (finite :class:`~rockimpact.farfield.operators.Elements` by
+        default).
+
+    Between stages a scene changes it only through :meth:`fix`, :meth:`fix_dofs`, :meth:`release`,
+    :meth:`set_static_load`, :meth:`add_static_load` and :meth:`set_damping`.
     """
 
-    scheme = "fe"
+    default_discretisation = Elements
 
     def __init__(self, mesh: FarFieldMesh, material: ElasticMaterial,
-                 absorber: Absorber | None = None, backend: str = "numba"):
+                 absorber: Absorber | None = None, backend: str = "numba",
+                 discretisation: Discretisation | None = None):
         if backend not in BACKENDS:
             raise ParameterError(f"backend must be one of {sorted(BACKENDS)}, got {backend!r}")
-        self.mesh, self.material, self.absorber = mesh, material, absorber
+        self.mesh, self.material = mesh, material
+        self.backend = backend
         self.kernels = BACKENDS[backend]
-        self.operator = element_operator(mesh.mesh, material, self.scheme)
+        self.discretisation = discretisation or self.default_discretisation()
+        self.operator = self.discretisation.operator(mesh.mesh, material)
         self.stiffness = self.operator.assemble()
         self.mass = lumped_mass(mesh.mesh, material.density, self.operator.volumes)
         n = self.operator.n_dofs
-        self.damping = absorber.coefficients(mesh, material) if absorber is not None else np.zeros(n)
-        self.fixed = np.zeros(n, dtype=bool)
+        self._fixed = np.zeros(n, dtype=bool)
         self.u = np.zeros(n)
         self.v = np.zeros(n)
-        self.f_static = np.zeros(n)
+        self._f_static = np.zeros(n)
+        self.set_damping(absorber)
         self.time = 0.0
         self.steps = 0
         self._fe = np.zeros(self.operator.dofs.shape)
@@ -104,13 +97,63 @@ class ElasticFE(FarField):
 
     def fix(self, name: str, components=(0, 1, 2)) -> None:
         """Fix the ``components`` of every node of boundary ``name``."""
-        self.fixed[self.dofs_of(self.mesh.boundary_nodes(name), components)] = True
+        self.fix_dofs(self.dofs_of(self.mesh.boundary_nodes(name), components))
+
+    def fix_dofs(self, dofs) -> None:
+        """Fix the degrees of freedom ``dofs`` (their velocity stays 0)."""
+        self._fixed[np.asarray(dofs, dtype=np.int64)] = True
+
+    def fixed_dofs(self) -> np.ndarray:
+        """The fixed dofs as a read-only mask (3 nn,)."""
+        view = self._fixed.view()
+        view.flags.writeable = False
+        return view
+
+    def release(self, keep=()) -> np.ndarray:
+        """Free every fixed dof but the dofs ``keep``; returns the mask of those freed."""
+        freed = self._fixed.copy()
+        self._fixed[...] = False
+        self._fixed[np.asarray(keep, dtype=np.int64)] = True
+        freed &= ~self._fixed
+        return freed
+
+    @property
+    def static_load(self) -> np.ndarray:
+        """The constant nodal load per dof [N] (gravity, initial stress, reactions)."""
+        return self._f_static
+
+    def set_static_load(self, f: np.ndarray) -> None:
+        """Replace the constant nodal load per dof (3 nn,) [N]."""
+        f = np.asarray(f, dtype=np.float64)
+        if f.shape != (self.n_dofs,) or not np.isfinite(f).all():
+            raise ParameterError(f"a static load must be finite with shape ({self.n_dofs},) [N]")
+        self._f_static = f.copy()
+
+    def add_static_load(self, f: np.ndarray) -> None:
+        """Add a constant nodal load per dof (3 nn,) [N]."""
+        self.set_static_load(self._f_static + f)
+
+    def set_damping(self, absorber: Absorber | None) -> None:
+        """Take the dashpots of ``absorber`` (or none) in place of the present ones."""
+        self.absorber = absorber
+        self.damping = (np.zeros(self.operator.n_dofs) if absorber is None else
+                        absorber.coefficients(self.mesh, self.material, self.mass))
+
+    def reactions(self) -> np.ndarray:
+        """The reactions the fixed dofs carry now, K u - f_static there (0 elsewhere) [N]."""
+        return np.where(self._fixed, self.internal_force() - self._f_static, 0.0)
 
     def stable_time_step(self) -> float:
         """2 / omega_max of the undamped operator [s] (computed once)."""
         if self._dt_stable is None:
             self._dt_stable = stable_time_step(self.stiffness, self.mass)
         return self._dt_stable
+
+    def interface(self, boundary: str = "interface") -> InterfaceSurface:
+        """The faces of ``boundary`` as triangles facing the grains, where they are now."""
+        nodes, triangles = self.mesh.interface_triangles(boundary)
+        return InterfaceSurface(nodes, triangles,
+                                self.mesh.mesh.p.T[nodes] + self.node_displacement()[nodes])
 
     # ---------------------------------------------------------------- stepping
     def internal_force(self, u: np.ndarray | None = None) -> np.ndarray:
@@ -121,10 +164,12 @@ class ElasticFE(FarField):
                                     self._t_offsets, self._t_slots, self._fe, out)
         return out
 
-    def advance(self, dt: float, loads: InterfaceLoads | None = None) -> None:
-        """One central-difference step of ``dt`` [s] under the nodal ``loads`` [N]."""
-        f_ext = self.f_static.copy()
-        if loads is not None and loads.node_ids.size:
+    def advance(self, dt: float, loads: InterfaceLoads | None = None) -> float:
+        """One central-difference step of ``dt`` [s] under the nodal ``loads`` [N]; returns
+        their work dt F . vbar [J]."""
+        f_ext = self._f_static.copy()
+        loaded = loads is not None and loads.node_ids.size
+        if loaded:
             np.add.at(f_ext.reshape(-1, 3), loads.node_ids, loads.forces)
         op = self.operator
         self.kernels.internal_force(self.u, op.dofs, op.group, op.matrices, self._t_offsets,
@@ -132,7 +177,7 @@ class ElasticFE(FarField):
         v_old = self.v
         half = 0.5 * dt * self.damping
         v = ((self.mass - half) * v_old + dt * (f_ext - self._f_int)) / (self.mass + half)
-        v[self.fixed] = 0.0
+        v[self._fixed] = 0.0
         u_old_force = self._f_int
         self.u += dt * v
         self.v = v
@@ -150,6 +195,9 @@ class ElasticFE(FarField):
         self.external_work += dt * float(np.sum(f_ext * vbar))
         self.time += dt
         self.steps += 1
+        if not loaded:
+            return 0.0
+        return dt * float(np.sum(loads.forces * vbar.reshape(-1, 3)[loads.node_ids]))
 
     def run(self, dt: float, steps: int, loads=None) -> None:
         """``steps`` steps of ``dt`` [s]; ``loads(fe)`` may return the loads of each step.
@@ -182,7 +230,4 @@ class ElasticFD(ElasticFE):
     on the same hexahedral mesh, integrator, dashpots and ledger as :class:`ElasticFE`.
     Parameters as :class:`ElasticFE`."""
 
-    scheme = "fd"
-
-
-FAR_FIELDS = {"fe": ElasticFE, "fd": ElasticFD}
+    default_discretisation = FlacZones

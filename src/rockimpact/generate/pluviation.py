@@ -36,7 +36,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from ..dem.contact import LinearCoulomb
+from ..dem.laws import LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import ParameterError, RockImpactError, check_nonnegative, check_positive
 from ..measure.sphere import measure_sphere
@@ -238,7 +238,7 @@ class Pluviation(Generator):
         packing = ParticleState.spheres(p.position[keep], p.radius[keep], self.density,
                                         rotation=self.rotation)
         probe = min(0.35 * min(lx, ly), 0.35 * lz)
-        m = measure_sphere(sim, (0.5 * lx, 0.5 * ly, 0.5 * lz), probe)
+        m = measure_sphere(sim.particles, sim.contacts, (0.5 * lx, 0.5 * ly, 0.5 * lz), probe)
         sxx, syy, szz = np.diag(m.stress)
         d = realised(2.0 * packing.radius)
         report = PluviationReport(

@@ -75,8 +75,8 @@ class FarFieldWriter(Recorder):
 
     def record(self, snapshot) -> None:
         ff = snapshot.farfield
-        self.series.write(snapshot.time, {"displacement": ff.node_displacement(),
-                                          "velocity": ff.node_velocity()})
+        self.series.write(snapshot.time, {"displacement": ff.displacement,
+                                          "velocity": ff.velocity})
 
     def finish(self, snapshot) -> None:
         self.series.close()
@@ -98,7 +98,7 @@ class GrainWriter(Recorder):
     def record(self, snapshot) -> None:
         import numpy as np
 
-        p, c = snapshot.particles, snapshot._sim.contacts
+        p, c = snapshot.particles, snapshot.contacts
         k = len(self.frames)
         grains, forces = f"grains_{k:04d}.vtu", f"forces_{k:04d}.vtu"
         cells = [("vertex", np.arange(len(p)).reshape(-1, 1))]

@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConvergenceError, NonFiniteError, ParameterError
-from ..measure.recorders import _UNITS, BLOCK_COLUMNS, Table
 from ..roles import Macroelement
+from ..summary import ImpactSummary
+from ..tables import BLOCK_COLUMNS, BLOCK_UNITS, Table
 from . import kernels as K
 from .parameters import G, BIMPAMOptions, BIMPAMParameters, Launch, MacroBlock, parameter_vector
 
@@ -28,7 +29,7 @@ from .parameters import G, BIMPAMOptions, BIMPAMParameters, Launch, MacroBlock, 
 #: footprint radius a.
 COLUMNS = BLOCK_COLUMNS + ("xi", "h", "m", "overstress", "V_n", "H_t", "M_f", "u_v", "slip",
                            "hardening", "footprint_radius", "sliding")
-UNITS = {**_UNITS, "xi": "-", "h": "-", "m": "-", "overstress": "-", "V_n": "N", "H_t": "N",
+UNITS = {**BLOCK_UNITS, "xi": "-", "h": "-", "m": "-", "overstress": "-", "V_n": "N", "H_t": "N",
          "M_f": "N m", "u_v": "m", "slip": "m", "hardening": "m", "footprint_radius": "m", "sliding": "-"}
 #: Ledger residual [-] above which a run is flagged as untrustworthy (LedgerWarning).
 LEDGER_TOLERANCE = 1e-2
@@ -60,13 +61,10 @@ class ImpactResult:
     ----------
     table : Table
         One row per step.
-    summary : dict
-        Peaks (a_z_peak_g, a_x_peak_g [g] and their times t_az_peak, t_ax_peak [s]),
-        u_z_max [m], u_x_final [m], contact_duration [s], restitution e_z, e_x (None for a
-        vertical impact) and, in the stratum's frame, e_n, e_t; rot_energy_ratio =
-        E_rot,max / (m V0^2 / 2); energy_error (largest ledger residual over the energy at
-        launch, m V0^2 / 2 + J omega0^2 / 2); how the impact ended ("separation", "rest" or
-        "time_limit").
+    summary : BIMPAMSummary
+        The shared :class:`~rockimpact.summary.ImpactSummary` fields (energy_error: the
+        largest ledger residual over the energy at launch, m V0^2 / 2 + J omega0^2 / 2) and
+        the macroelement's own.
     ledger : dict
         Energies at the end [J]: e_kin_in (the launch's, spin included), kinetic, rotational,
         gravity_work,
@@ -75,35 +73,59 @@ class ImpactResult:
     """
 
     table: Table
-    summary: dict
+    summary: BIMPAMSummary
     ledger: dict
     launch: Launch = field(repr=False)
 
 
-def summary_from_vector(s: np.ndarray, launch_vec: np.ndarray, mass: float) -> dict:
-    """The summary dict of one kernel summary vector (``kernels.S_*``)."""
+@dataclass(frozen=True)
+class BIMPAMSummary(ImpactSummary):
+    """BIMPAM's :class:`~rockimpact.summary.ImpactSummary`, and what only the macroelement
+    reports: the final spin [rad/s], the restitution in the stratum's frame e_n, e_t [-]
+    (None without that launch component), the peak normal force V_peak [N] and its time
+    [s], the largest penetration u_v [m], how the impact ended ("separation", "rest",
+    "time_limit"), the steps, the updates with a frozen flow direction or sliding, and the
+    largest step dt [s]."""
+
+    spin_final: float
+    e_n: float | None
+    e_t: float | None
+    V_peak: float
+    t_V_peak: float
+    u_v_max: float
+    ended: str
+    steps: int
+    frozen_direction_updates: int
+    sliding_updates: int
+    dt: float
+
+
+def summary_from_vector(s: np.ndarray, launch_vec: np.ndarray, mass: float,
+                        dt: float) -> BIMPAMSummary:
+    """The summary of one kernel summary vector (``kernels.S_*``) of steps up to ``dt``."""
     v0, theta0, _, slope = launch_vec
     w_n0, w_t0 = -v0 * math.cos(theta0), v0 * math.sin(theta0)
     vx0 = w_t0 * math.cos(slope) + w_n0 * math.sin(slope)
     vz0 = -w_t0 * math.sin(slope) + w_n0 * math.cos(slope)
 
     def ratio(final, initial):
-        return abs(final / initial) if abs(initial) > 1e-12 * v0 else None
+        return float(abs(final / initial)) if abs(initial) > 1e-12 * v0 else None
 
-    return {
-        "a_z_peak_g": s[K.S_AZ_PEAK] / G, "t_az_peak": s[K.S_T_AZ],
-        "a_x_peak_g": s[K.S_AX_PEAK] / G, "t_ax_peak": s[K.S_T_AX],
-        "u_z_max": s[K.S_UZ_MAX], "u_x_final": s[K.S_UX_END],
-        "v_x_final": s[K.S_VX_END], "v_z_final": s[K.S_VZ_END], "spin_final": s[K.S_SPIN_END],
-        "e_z": ratio(s[K.S_VZ_END], vz0), "e_x": ratio(s[K.S_VX_END], vx0),
-        "e_n": ratio(s[K.S_VN_END], w_n0), "e_t": ratio(s[K.S_VT_END], w_t0),
-        "rot_energy_ratio": s[K.S_EROT_MAX] / (0.5 * mass * v0 * v0),
-        "contact_duration": s[K.S_T_END], "energy_error": s[K.S_ERR_MAX],
-        "V_peak": s[K.S_V_PEAK], "t_V_peak": s[K.S_T_VPEAK], "u_v_max": s[K.S_UV_MAX],
-        "ended": _END[int(s[K.S_END])], "steps": int(s[K.S_STEPS]),
-        "frozen_direction_updates": int(s[K.S_FROZEN]),
-        "sliding_updates": int(s[K.S_SLIDES]),
-    }
+    return BIMPAMSummary(
+        a_z_peak_g=float(s[K.S_AZ_PEAK] / G), t_az_peak=float(s[K.S_T_AZ]),
+        a_x_peak_g=float(s[K.S_AX_PEAK] / G), t_ax_peak=float(s[K.S_T_AX]),
+        u_z_max=float(s[K.S_UZ_MAX]), u_x_final=float(s[K.S_UX_END]),
+        v_x_final=float(s[K.S_VX_END]), v_z_final=float(s[K.S_VZ_END]),
+        e_z=ratio(s[K.S_VZ_END], vz0), e_x=ratio(s[K.S_VX_END], vx0),
+        rot_energy_ratio=float(s[K.S_EROT_MAX] / (0.5 * mass * v0 * v0)),
+        contact_duration=float(s[K.S_T_END]), e_kin_in=float(s[K.S_E_IN]),
+        energy_error=float(s[K.S_ERR_MAX]),
+        spin_final=float(s[K.S_SPIN_END]),
+        e_n=ratio(s[K.S_VN_END], w_n0), e_t=ratio(s[K.S_VT_END], w_t0),
+        V_peak=float(s[K.S_V_PEAK]), t_V_peak=float(s[K.S_T_VPEAK]),
+        u_v_max=float(s[K.S_UV_MAX]), ended=_END[int(s[K.S_END])], steps=int(s[K.S_STEPS]),
+        frozen_direction_updates=int(s[K.S_FROZEN]), sliding_updates=int(s[K.S_SLIDES]),
+        dt=float(dt))
 
 
 def ledger_from_vector(s: np.ndarray) -> dict:
@@ -193,9 +215,8 @@ class BIMPAM(Macroelement):
                  K.H_FX, K.H_TY, K.H_XI, K.H_HN, K.H_MN, K.H_F, K.H_V, K.H_H, K.H_M, K.H_UV,
                  K.H_S, K.H_LAM, K.H_A, K.H_SL]
         table = Table.from_array(COLUMNS, data[:, order], UNITS)
-        summary = summary_from_vector(summ, lau, self.block.mass)
-        summary["dt"] = self.dt
-        warn_ledger(summary["energy_error"], f"the launch {launch}")
+        summary = summary_from_vector(summ, lau, self.block.mass, self.dt)
+        warn_ledger(summary.energy_error, f"the launch {launch}")
         return ImpactResult(table, summary, ledger_from_vector(summ), launch)
 
     def solve_many(self, speed, theta0=0.0, spin=0.0, slope=0.0, parameters=None) -> dict:
@@ -230,7 +251,8 @@ class BIMPAM(Macroelement):
             if int(summ[i, K.S_STATUS]) != K.OK:
                 check_status(summ[i], f"impact {i} of the batch (V0 = {lau[i, 0]:g} m/s, "
                              f"theta0 = {lau[i, 1]:g} rad)")
-        rows = [summary_from_vector(summ[i], lau[i], self.block.mass) for i in range(n)]
+        rows = [summary_from_vector(summ[i], lau[i], self.block.mass, self.dt).as_dict()
+                for i in range(n)]
         out = {k: np.array([np.nan if r[k] is None else r[k] for r in rows])
                for k in rows[0] if k != "ended"}
         out["ended"] = np.array([r["ended"] for r in rows])

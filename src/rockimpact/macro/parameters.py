@@ -12,10 +12,11 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from .. import constants
 from ..errors import ParameterError, check_nonnegative, check_positive, check_range
-from . import kernels as K
+from . import constitutive as K
 
-G = 9.81  # [m/s2]
+G = constants.GRAVITY  # [m/s2]
 
 
 @dataclass(frozen=True)

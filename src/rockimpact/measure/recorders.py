@@ -1,65 +1,24 @@
 """Recorders that sample snapshots into tidy tables (one column per quantity, SI units).
 
-The block table has the columns BIMPAM's results use too, so a DEM run and the
-macroelement compare by joining tables. The impact plane is x-z (z up, x the horizontal
-direction of the launch); rotations and moments are about +y.
+The block table (:data:`~rockimpact.tables.BLOCK_COLUMNS`) has the columns BIMPAM's results
+use too, so a DEM run and the macroelement compare by joining tables.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..coupling.energy import CoupledEnergy, coupled_energy
+from ..coupling.energy import CoupledEnergy
 from ..roles import Recorder
+from ..tables import BLOCK_COLUMNS, BLOCK_UNITS, Table
 from ..triggers import Every, Trigger
 from .sphere import measure_spheres
-
-#: Block table: time [s], position [m], velocity [m/s], acceleration from the soil's
-#: action F/m [m/s2] (what an embedded accelerometer reads: gravity excluded), rotation
-#: about y [rad], spin about y [rad/s], vertical and horizontal force of the soil on the
-#: block V, H [N], moment about the centre M [N m].
-BLOCK_COLUMNS = ("t", "x", "z", "vx", "vz", "ax", "az", "rotation", "spin", "V", "H", "M")
 
 #: Energy table [J]: time [s], kinetic (translational), rotational, elastic (contacts),
 #: gravity potential, friction and damping dissipation, work of moving walls, and the
 #: ledger's error (drift of the balance since the start).
 ENERGY_COLUMNS = ("t", "kinetic", "rotational", "elastic", "potential", "friction", "damping",
                   "wall_work", "error")
-
-_UNITS = {"t": "s", "x": "m", "z": "m", "vx": "m/s", "vz": "m/s", "ax": "m/s2", "az": "m/s2",
-          "rotation": "rad", "spin": "rad/s", "V": "N", "H": "N", "M": "N m"}
-
-
-class Table:
-    """Rows appended one at a time, read as columns."""
-
-    def __init__(self, columns, units=None):
-        self.columns = tuple(columns)
-        self.units = dict(units or {})
-        self._rows: list[tuple] = []
-
-    @classmethod
-    def from_array(cls, columns, data: np.ndarray, units=None) -> "Table":
-        """A table holding the rows of the 2-D array ``data`` (one column per name)."""
-        table = cls(columns, units)
-        if data.ndim != 2 or data.shape[1] != len(table.columns):
-            raise ValueError(f"data of shape {data.shape} does not fit {len(table.columns)} columns")
-        table._rows = list(map(tuple, data.tolist()))
-        return table
-
-    def append(self, *row) -> None:
-        self._rows.append(tuple(float(v) for v in row))
-
-    def __len__(self) -> int:
-        return len(self._rows)
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        k = self.columns.index(name)
-        return np.array([r[k] for r in self._rows])
-
-    def as_dict(self) -> dict[str, np.ndarray]:
-        data = np.array(self._rows).reshape(-1, len(self.columns))
-        return {c: data[:, k] for k, c in enumerate(self.columns)}
 
 
 class BlockRecorder(Recorder):
@@ -73,7 +32,7 @@ class BlockRecorder(Recorder):
 
     def __init__(self, trigger: Trigger | None = None):
         self.trigger = trigger or Every()
-        self.table = Table(BLOCK_COLUMNS, _UNITS)
+        self.table = Table(BLOCK_COLUMNS, BLOCK_UNITS)
 
     def record(self, snapshot) -> None:
         b = snapshot.block
@@ -119,7 +78,8 @@ class ProbeRecorder(Recorder):
 
     def record(self, snapshot) -> None:
         row = [snapshot.time]
-        for m in measure_spheres(snapshot._sim, self.centers, self.radius):
+        for m in measure_spheres(snapshot.particles, snapshot.contacts, self.centers,
+                                 self.radius):
             sz = m.stress[2, 2]
             row += [sz, m.stress[0, 0] / sz if sz else float("nan"), m.coordination, m.porosity]
         self.table.append(*row)
@@ -135,5 +95,5 @@ class CoupledEnergyRecorder(Recorder):
         self.table = Table(names, {c: ("s" if c == "t" else "J") for c in names})
 
     def record(self, snapshot) -> None:
-        e = coupled_energy(snapshot._sim).as_dict()
+        e = snapshot.coupled_energy().as_dict()
         self.table.append(snapshot.time, *(e[c] for c in self.table.columns[1:]))

@@ -65,26 +65,25 @@ def lens_volume(d, r_big, r_small):
     return np.where(full, 4.0 / 3.0 * math.pi * r**3, np.where(none, 0.0, lens))
 
 
-def measure_sphere(sim, center, radius: float) -> SphereMeasurement:
+def measure_sphere(particles, contacts, center, radius: float) -> SphereMeasurement:
     """Stress, porosity and coordination in the sphere of ``center`` [m] and ``radius`` [m]
-    of the simulation's current state."""
-    return measure_spheres(sim, [center], radius)[0]
+    of the grains ``particles`` and their ``contacts`` (a simulation's, or a snapshot's)."""
+    return measure_spheres(particles, contacts, [center], radius)[0]
 
 
-def measure_spheres(sim, centers, radius: float) -> list[SphereMeasurement]:
+def measure_spheres(particles, contacts, centers, radius: float) -> list[SphereMeasurement]:
     """:func:`measure_sphere` for each of ``centers`` (k, 3) [m], all of ``radius`` [m]: the
     contact geometry of the packing is computed once for all of them."""
     check_positive("radius", radius, "m")
-    p = sim.particles
-    rows, cols, arm_i, arm_j, force, count = _contact_arms(sim)
-    return [_in_sphere(p, np.asarray(c, dtype=float).reshape(3), radius, rows, cols, arm_i,
-                       arm_j, force, count) for c in centers]
+    rows, cols, arm_i, arm_j, force, count = _contact_arms(particles, contacts)
+    return [_in_sphere(particles, np.asarray(c, dtype=float).reshape(3), radius, rows, cols,
+                       arm_i, arm_j, force, count) for c in centers]
 
 
-def _contact_arms(sim):
+def _contact_arms(particles, contacts):
     """Touching grain pairs (rows, cols), their arms x_c - x_i and x_c - x_j [m], the force
     on the row grain [N], and every grain's contact count."""
-    p, c = sim.particles, sim.contacts
+    p, c = particles, contacts
     rows, cols = c.pair_rows(), c.partners
     branch = p.position[cols] - p.position[rows]
     length = np.linalg.norm(branch, axis=1)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..dem.contact import LinearCoulomb
+from ..dem.laws import LinearCoulomb
 from ..dem.walls import Plane, box_planes
 from ..state import ParticleState
 

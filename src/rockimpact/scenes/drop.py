@@ -1,6 +1,6 @@
 """The demo: a rigid sphere dropped into the settled benchmark bed (DEM only).
 
-Until the coupled impact scene exists, this is rockimpact's main job: the paper's block
+The DEM-only companion of the coupled impact (:mod:`rockimpact.scenes.impact`): the paper's block
 (R = 0.45 m, m = 850 kg) launched at V0 = sqrt(2 g H) onto 25,200 grains with the paper's
 contact law (K_n/D = 90 MPa, k_t/k_n = 0.25, mu = 0.35, no damping, grain rotations
 inhibited), inside the bed's rigid box. It reports the block's peak deceleration and
@@ -12,17 +12,19 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-import numpy as np
-
-from ..dem.block import launch_velocity, sphere_block
-from ..dem.contact import LinearCoulomb
+from .. import constants
+from ..dem.block import rebounded
+from ..dem.laws import LinearCoulomb
 from ..errors import ParameterError, check_nonnegative, check_positive
 from ..measure import BlockRecorder, EnergyRecorder
+from ..operations import LaunchBlock
 from ..simulation import Simulation
+from ..summary import ImpactSummary
+from ..tables import Table
 from ..triggers import At, Every, When
 from .bed import load_bed
 
-G = 9.81
+G = constants.GRAVITY
 
 
 @dataclass
@@ -57,13 +59,13 @@ class DropScene:
         Which shipped bed ("25k").
     """
 
-    height: float = 4.9
+    height: float = constants.FALL_HEIGHT
     theta: float = 0.0
-    block_radius: float = 0.45
-    block_mass: float = 850.0
-    kn_over_d: float = 90e6
-    kt_ratio: float = 0.25
-    friction: float = 0.35
+    block_radius: float = constants.BLOCK_RADIUS
+    block_mass: float = constants.BLOCK_MASS
+    kn_over_d: float = constants.KN_OVER_D50
+    kt_ratio: float = constants.KT_RATIO
+    friction: float = constants.FRICTION
     grain_rotation: bool = False
     settle_time: float = 0.02
     max_time: float = 0.15
@@ -84,15 +86,6 @@ class DropScene:
         return LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio, friction=self.friction)
 
 
-def resting_height(particles, center_xy, radius) -> float:
-    """Height [m] of the centre of a sphere of ``radius`` lowered vertically at ``center_xy``
-    until it touches its first grain: max of z_g + sqrt((R + r)^2 - rho^2)."""
-    rho2 = np.sum((particles.position[:, :2] - center_xy) ** 2, axis=1)
-    reach2 = (radius + particles.radius) ** 2
-    under = rho2 < reach2
-    return float(np.max(particles.position[under, 2] + np.sqrt(reach2[under] - rho2[under])))
-
-
 def build(scene: DropScene, backend: str = "numba", progress: bool = False) -> Simulation:
     """The settled bed with the block just touching its surface, launched."""
     particles, planes = load_bed(scene.bed, rotation=scene.grain_rotation)
@@ -100,55 +93,43 @@ def build(scene: DropScene, backend: str = "numba", progress: bool = False) -> S
                      max_initial_overlap=0.2)
     if scene.settle_time > 0:
         sim.run(until=At(seconds=scene.settle_time), progress=progress)
-    p = sim.particles
     length = planes[2].point[0]
-    center = np.array([0.5 * length, 0.5 * length])
-    # created in contact: lowered onto the first grain it meets, a micrometre above it
-    z_c = resting_height(p, center, scene.block_radius) + 1e-6
-    block = sphere_block(scene.block_radius, scene.block_mass, position=(center[0], center[1], z_c),
-                         velocity=launch_velocity(scene.height, scene.theta))
-    sim.add_block(block)
+    # created in contact at the box's centre: lowered onto the first grain it meets
+    sim.apply(LaunchBlock(scene.block_radius, scene.block_mass, scene.height, scene.theta,
+                          center_xy=(0.5 * length, 0.5 * length)))
     return sim
 
 
-def run(scene: DropScene | None = None, backend: str = "numba", progress: bool = False):
-    """Run the drop. Returns (simulation, block table, energy table, summary dict)."""
+@dataclass
+class DropRun:
+    """A finished drop: the simulation, its block and energy tables, the block's response
+    and the run's facts (grains, steps, step [s], wall time [s])."""
+
+    sim: Simulation
+    block: Table
+    energy: Table
+    summary: ImpactSummary
+    report: dict
+
+
+def run(scene: DropScene | None = None, backend: str = "numba",
+        progress: bool = False) -> DropRun:
+    """Run the drop until the block rebounds free or ``max_time``."""
     scene = scene or DropScene()
     sim = build(scene, backend, progress)
     blk, eng = BlockRecorder(Every()), EnergyRecorder(Every(steps=20))
     sim.recorders += [blk, eng]
-    z0, v0 = sim.block.position[2], sim.block.velocity.copy()
-
-    def rebounded(s):
-        return s.block.velocity[2] > 0 and np.linalg.norm(s.block.force) == 0.0
-
+    position0, v0 = sim.block.position.copy(), sim.block.velocity.copy()
     start_energy = sim.energy()
     sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time), progress=progress)
-    return sim, blk.table, eng.table, summarize(sim, blk.table, z0, v0, start_energy)
-
-
-def summarize(sim, table, z0: float, v0, start_energy) -> dict:
-    """Peak deceleration and penetration of the block, restitution and the energy ledger
-    of the impact (its drift relative to the block's kinetic energy at launch)."""
-    az, t, z = table["az"], table["t"], table["z"]
-    k = int(np.argmax(az))
-    touching = np.flatnonzero(np.abs(table["V"]) > 0)
-    e = sim.energy()
     e_in = 0.5 * sim.block.mass * float(v0 @ v0)
-    return {
-        "a_z_peak_g": float(az[k] / G),
-        "t_az_peak": float(t[k] - t[0] + sim.dt),
-        "u_z_max": float(z0 - z.min()),
-        "v_z_final": float(sim.block.velocity[2]),
-        "e_z": float(abs(sim.block.velocity[2] / v0[2])) if v0[2] else 0.0,
-        "contact_duration": float(t[touching[-1]] - t[0] + sim.dt) if touching.size else 0.0,
-        "e_kin_in": e_in,
-        "energy_error": float((e.balance - start_energy.balance) / e_in),
-        "n_grains": len(sim.particles),
-        "steps": sim.step,
-        "dt": sim.dt,
-        "seconds": sim.wall_seconds,
-    }
+    summary = ImpactSummary.from_block_table(
+        blk.table, position0, v0, sim.block.velocity,
+        (sim.energy().balance - start_energy.balance) / e_in, sim.dt, sim.block.mass,
+        sim.block.radius)
+    report = {"n_grains": len(sim.particles), "steps": sim.step, "dt": sim.dt,
+              "seconds": sim.wall_seconds}
+    return DropRun(sim, blk.table, eng.table, summary, report)
 
 
 def plot(table, path) -> None:

@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-G = 9.81
+from ... import constants
+
+G = constants.GRAVITY
 
 
 def _plt():

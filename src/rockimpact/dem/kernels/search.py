@@ -1,0 +1,153 @@
+"""Numba kernels of the neighbour search: the cell sort, the half Verlet list of grain
+pairs with its transposed index, and the grain-facet candidates (the policy that calls them
+is :mod:`rockimpact.dem.neighbours`)."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import prange
+
+from ...jit import DEM_OPTIONS as _opts
+from ...jit import kernel
+from ...sorting import group_by_key
+from .facets import closest_on_triangle
+
+
+@numba.njit(**_opts)
+def cell_sort(pos, lo, inv_cell, dims):
+    """Counting sort of grains by cell (z-major, then y, then x; stable).
+
+    Returns ``order`` (new row k is old row order[k]) and ``cell_start`` (ncell + 1,) for
+    the sorted rows.
+    """
+    n = pos.shape[0]
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    cell = np.empty(n, dtype=np.int64)
+    counts = np.zeros(nx * ny * nz + 1, dtype=np.int64)
+    for i in range(n):
+        ix = min(max(int((pos[i, 0] - lo[0]) * inv_cell), 0), nx - 1)
+        iy = min(max(int((pos[i, 1] - lo[1]) * inv_cell), 0), ny - 1)
+        iz = min(max(int((pos[i, 2] - lo[2]) * inv_cell), 0), nz - 1)
+        c = (iz * ny + iy) * nx + ix
+        cell[i] = c
+        counts[c + 1] += 1
+    for c in range(nx * ny * nz):
+        counts[c + 1] += counts[c]
+    cell_start = counts.copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell[i]
+        order[counts[c]] = i
+        counts[c] += 1
+    return order, cell_start
+
+
+@numba.njit(inline="always", **_opts)
+def _cell_coords(x, lo, inv_cell, n):
+    return min(max(int((x - lo) * inv_cell), 0), n - 1)
+
+
+@numba.njit(parallel=True, **_opts)
+def _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partners, fill):
+    n = pos.shape[0]
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    for i in prange(n):
+        ix = _cell_coords(pos[i, 0], lo[0], inv_cell, nx)
+        iy = _cell_coords(pos[i, 1], lo[1], inv_cell, ny)
+        iz = _cell_coords(pos[i, 2], lo[2], inv_cell, nz)
+        count = 0
+        slot = offsets[i] if fill else 0
+        for cz in range(max(iz - 1, 0), min(iz + 2, nz)):
+            for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
+                for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
+                    c = (cz * ny + cy) * nx + cx
+                    for j in range(max(cell_start[c], i + 1), cell_start[c + 1]):
+                        cut = radius[i] + radius[j] + skin
+                        dx = pos[j, 0] - pos[i, 0]
+                        dy = pos[j, 1] - pos[i, 1]
+                        dz = pos[j, 2] - pos[i, 2]
+                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                            if fill:
+                                partners[slot] = j
+                                slot += 1
+                            count += 1
+        if not fill:
+            offsets[i + 1] = count
+
+
+@numba.njit(**_opts)
+def _sort_rows(offsets, partners):
+    for i in range(offsets.shape[0] - 1):
+        partners[offsets[i]:offsets[i + 1]].sort()
+
+
+def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
+    """Half Verlet list of the cell-sorted grains: pairs (i, j > i) closer than
+    r_i + r_j + skin. Returns CSR ``offsets`` (n + 1,) and ``partners`` (M,), each row sorted."""
+    n = pos.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    dummy = np.empty(0, dtype=np.int64)
+    _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, dummy, False)
+    np.cumsum(offsets, out=offsets)
+    partners = np.empty(offsets[-1], dtype=np.int64)
+    _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partners, True)
+    _sort_rows(offsets, partners)
+    return offsets, partners
+
+
+
+def transpose_pairs(offsets, partners):
+    """Transposed index: for each grain j, the pairs p whose partner is j, ascending."""
+    return group_by_key(partners, offsets.shape[0] - 1)
+
+
+@kernel()
+def _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles, skin,
+                r_max, out_grain, out_facet, fill):
+    nx, ny = dims[0], dims[1]
+    count = 0
+    for t in range(triangles.shape[0]):
+        a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        reach = r_max + skin
+        lo_c = np.empty(3, dtype=np.int64)
+        hi_c = np.empty(3, dtype=np.int64)
+        for k in range(3):
+            vmin = min(vertices[a, k], vertices[b, k], vertices[c, k]) - reach
+            vmax = max(vertices[a, k], vertices[b, k], vertices[c, k]) + reach
+            lo_c[k] = _cell_coords(vmin, lo[k], inv_cell, dims[k])
+            hi_c[k] = _cell_coords(vmax, lo[k], inv_cell, dims[k])
+        for cz in range(lo_c[2], hi_c[2] + 1):
+            for cy in range(lo_c[1], hi_c[1] + 1):
+                for cx in range(lo_c[0], hi_c[0] + 1):
+                    cell = (cz * ny + cy) * nx + cx
+                    for i in range(cell_start[cell], cell_start[cell + 1]):
+                        u, v, w = closest_on_triangle(
+                            pos[i, 0], pos[i, 1], pos[i, 2], vertices[a, 0], vertices[a, 1],
+                            vertices[a, 2], vertices[b, 0], vertices[b, 1], vertices[b, 2],
+                            vertices[c, 0], vertices[c, 1], vertices[c, 2])
+                        d2 = 0.0
+                        for k in range(3):
+                            q = u * vertices[a, k] + v * vertices[b, k] + w * vertices[c, k]
+                            d2 += (q - pos[i, k]) ** 2
+                        cut = radius[i] + skin
+                        if d2 < cut * cut:
+                            if fill:
+                                out_grain[count] = i
+                                out_facet[count] = t
+                            count += 1
+    return count
+
+
+def facet_candidates(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles, skin):
+    """Grain-facet pairs closer than r + skin, sorted by grain then facet."""
+    r_max = float(radius.max()) if radius.size else 0.0
+    empty = np.empty(0, dtype=np.int64)
+    count = _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles,
+                        skin, r_max, empty, empty, False)
+    grain = np.empty(count, dtype=np.int64)
+    facet = np.empty(count, dtype=np.int64)
+    _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles, skin, r_max,
+                grain, facet, True)
+    order = np.lexsort((facet, grain))
+    return grain[order], facet[order]

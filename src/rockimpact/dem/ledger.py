@@ -1,0 +1,80 @@
+"""The energy ledger of the grains and the block.
+
+    balance = kinetic + rotational + elastic + potential + friction + damping - wall_work
+
+Kinetic, rotational and potential energy are read from the state; the elastic energy of the
+contacts from the law; friction and damping are booked by the contact kernels each step;
+``wall_work`` is the work done on the grains by moving facet walls and by grains of
+prescribed motion (``FIXED``), whose own energy is left out. In an exact integration the
+balance stays at its initial value; its drift is the ledger's ``error``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..flags import FIXED
+
+
+@dataclass
+class EnergyBudget:
+    """The energy ledger of the grains and the block [J] (module docstring); ``error`` is the
+    balance's drift since the start of the first run."""
+
+    kinetic: float
+    rotational: float
+    elastic: float
+    potential: float
+    friction: float
+    damping: float
+    wall_work: float
+    error: float = 0.0
+
+    @property
+    def balance(self) -> float:
+        return (self.kinetic + self.rotational + self.elastic + self.potential + self.friction
+                + self.damping - self.wall_work)
+
+
+class GrainLedger:
+    """The booked terms of the ledger: friction and damping dissipated [J], work of walls and
+    of grains of prescribed motion on the grains [J], and the balance at the start."""
+
+    def __init__(self):
+        self.friction = 0.0
+        self.damping = 0.0
+        self.wall_work = 0.0
+        self.start: float | None = None
+        self._fixed_power = 0.0
+
+    def book(self, friction: float = 0.0, damping: float = 0.0, wall_work: float = 0.0) -> None:
+        """Add a step's dissipation [J] and wall work [J]."""
+        self.friction += friction
+        self.damping += damping
+        self.wall_work += wall_work
+
+    def book_fixed_power(self, power: float, dt: float) -> None:
+        """Grains of prescribed motion act like moving walls: the power they deliver to the
+        rest, -(contact force on them) . v [W], integrated over ``dt`` [s] by the trapezoidal
+        rule (velocity Verlet's rule for the kinetic energy)."""
+        self.wall_work += 0.5 * (self._fixed_power + power) * dt
+        self._fixed_power = power
+
+    def budget(self, particles, block, gravity: np.ndarray, elastic: float) -> EnergyBudget:
+        """The ledger now, with the contacts' ``elastic`` energy [J]."""
+        p = particles
+        free = (p.flags & FIXED) == 0  # grains of prescribed motion are drivers, booked as work
+        kin = 0.5 * float(np.sum(p.mass[free] * np.sum(p.velocity[free] ** 2, axis=1)))
+        rot = 0.5 * float(np.sum(p.inertia[free] * np.sum(p.angular_velocity[free] ** 2, axis=1)))
+        pot = -float(np.sum(p.mass[free] * (p.position[free] @ gravity)))
+        if block is not None:
+            kin += 0.5 * block.mass * float(block.velocity @ block.velocity)
+            rot += 0.5 * block.inertia * float(block.angular_velocity @ block.angular_velocity)
+            pot -= block.mass * float(block.position @ gravity)
+        budget = EnergyBudget(kin, rot, elastic, pot, self.friction, self.damping,
+                              self.wall_work)
+        if self.start is not None:
+            budget.error = budget.balance - self.start
+        return budget

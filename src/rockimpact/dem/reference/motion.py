@@ -1,0 +1,28 @@
+"""NumPy twin of :mod:`rockimpact.dem.kernels.motion`: velocity Verlet's first half-kick and
+drift, and the power of grains of prescribed motion."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...flags import FIXED, NO_ROTATION
+
+
+def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos, dt):
+    """v += dt/2 F/m and w += dt/2 T/I for the free grains (w only where rotation is allowed),
+    then x += dt v; returns the largest squared displacement since ``ref_pos`` and the sum
+    of all of them (a checksum)."""
+    free = (flags & FIXED) == 0
+    spin = free & ((flags & NO_ROTATION) == 0)
+    vel[free] += 0.5 * dt * force[free] * inv_mass[free, None]
+    omega[spin] += 0.5 * dt * torque[spin] * inv_inertia[spin, None]
+    pos += dt * vel
+    d2 = np.sum((pos - ref_pos) ** 2, axis=1)
+    return (float(d2.max()) if d2.size else 0.0), float(d2.sum())
+
+
+def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
+    """Power delivered to the free grains by the grains of prescribed motion [W]."""
+    contact = force[fixed] - mass[fixed, None] * gravity
+    return -float(np.sum(contact * vel[fixed]) + np.sum(torque[fixed] * omega[fixed]))
+

@@ -1,0 +1,135 @@
+"""The impact run: the recorders of the paper's measurements, the run until the block has
+left the soil, and what it reports (the shared :class:`~rockimpact.summary.ImpactSummary`
+beside the run's own facts)."""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ... import constants
+from ...dem.block import rebounded
+from ...measure.recorders import BlockRecorder, CoupledEnergyRecorder, ProbeRecorder
+from ...summary import ImpactSummary
+from ...triggers import At, Every, When
+from .scene import ImpactScene
+from .stages import Prepared, prepare
+
+#: The paper's measurement spheres (Sect. 4): radius 10 D50, centres at z/R = -1.33 below
+#: the impact point and x/R = 0, 1.11, 2.22, 3.33; the coordination probe at z/R = -1.78.
+PROBES_X_OVER_R = (0.0, 1.11, 2.22, 3.33)
+PROBES_Z_OVER_R = -1.33
+COORDINATION_Z_OVER_R = -1.78
+
+
+@dataclass
+class ImpactRun:
+    """A finished (or interrupted) coupled impact.
+
+    Attributes
+    ----------
+    prepared : Prepared
+        The stages' simulation and reports.
+    tables : dict of Table
+        "block" (every step), "energy" and "probes".
+    summary : ImpactSummary
+        The block's response.
+    report : dict
+        The run's own facts: its size and time step, run time, steps and simulated time of
+        the impact, whether it was interrupted, the energy split at the end, the
+        impedances, the stratum and the stages, Labiouse's plate-load modulus of the peak.
+    interrupted : bool
+    """
+
+    prepared: Prepared
+    tables: dict
+    summary: ImpactSummary
+    report: dict
+    interrupted: bool = False
+
+
+def probe_centres(scene: ImpactScene, surface: float) -> np.ndarray:
+    """The paper's measurement spheres that fit in the DEM box, and the coordination probe
+    (last) [m]."""
+    R = scene.block_radius
+    radius = probe_radius(scene)
+    xs = [x for x in PROBES_X_OVER_R if x * R + radius <= 0.5 * scene.dem_width]
+    centres = [(x * R, 0.0, surface + PROBES_Z_OVER_R * R) for x in xs]
+    centres.append((0.0, 0.0, surface + COORDINATION_Z_OVER_R * R))
+    return np.array(centres)
+
+
+def probe_radius(scene: ImpactScene) -> float:
+    """10 D50, or less where the DEM box is too small for it [m]."""
+    return min(10.0 * scene.d50, 0.25 * scene.dem_width, 0.3 * scene.dem_depth)
+
+
+def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
+        prepared: Prepared | None = None) -> ImpactRun:
+    """Prepare (stages i-v) and run the impact until the block leaves the soil or
+    ``max_time``. A KeyboardInterrupt ends the run early, with what was recorded."""
+    prepared = prepared or prepare(scene, progress, backend)
+    sim = prepared.sim
+    surface = sim.block.position[2] - scene.block_radius
+    block = BlockRecorder(Every())
+    energy = CoupledEnergyRecorder(Every(steps=scene.sample_every))
+    probes = ProbeRecorder(probe_centres(scene, surface), probe_radius(scene),
+                           Every(steps=scene.sample_every))
+    sim.recorders += [block, energy, probes]
+    e_start = sim.coupled_energy().total
+    position0, v0 = sim.block.position.copy(), sim.block.velocity.copy()
+    step0, t_start = sim.step, sim.time
+
+    interrupted = False
+    t0 = _time.perf_counter()
+    try:
+        sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time), progress=progress)
+    except KeyboardInterrupt:  # the recorders have finished: their files are closed
+        interrupted = True
+    tables = {"block": block.table, "energy": energy.table, "probes": probes.table}
+    last = {c: float(energy.table[c][-1]) for c in energy.table.columns} if len(energy.table) else {}
+    e_in = 0.5 * sim.block.mass * float(v0 @ v0)
+    summary = ImpactSummary.from_block_table(
+        block.table, position0, v0, sim.block.velocity,
+        (last["total"] - e_start) / e_in if last else 0.0, sim.dt, sim.block.mass,
+        sim.block.radius)
+    report = run_report(prepared, summary, last)
+    report.update({"seconds": _time.perf_counter() - t0, "interrupted": interrupted,
+                   "steps": sim.step - step0, "impact_time": sim.time - t_start})
+    return ImpactRun(prepared, tables, summary, report, interrupted)
+
+
+def run_report(prepared: Prepared, summary: ImpactSummary, last_energy: dict) -> dict:
+    """The run's facts beside its summary: Labiouse's plate-load modulus of the peak, the
+    energy split at the end [J], the size and step, the far field and the impedances, the
+    stratum and the stages."""
+    from ...macro.sweep import labiouse_modulus
+
+    sim, scene = prepared.sim, prepared.scene
+    b = sim.block
+    out = {
+        "labiouse_me": labiouse_modulus(b.mass * summary.a_z_peak_g * constants.GRAVITY,
+                                        scene.height, b.mass, b.radius),
+        "energy": {k: v for k, v in last_energy.items() if k != "t"},
+        "n_grains": len(sim.particles), "dt": sim.dt,
+        "farfield": scene.farfield, "impedance_choice": scene.impedance,
+        "stratum": prepared.stratum, "stages": prepared.stages,
+        **prepared.impedance,
+    }
+    if prepared.staged:  # an elastic continuum of this material
+        m = prepared.material
+        out.update({"farfield_p_wave_speed": m.p_wave_speed, "farfield_density": m.density,
+                    "farfield_young": m.young})
+    if sim.farfield.mesh is not None:
+        out["farfield_elements"] = sim.farfield.mesh.n_elements
+    return out
+
+
+def bimpam_beside(scene: ImpactScene):
+    """BIMPAM's prediction of the same launch (the paper's calibrated parameters)."""
+    from ...macro import BIMPAM, Launch, MacroBlock
+
+    model = BIMPAM(MacroBlock(radius=scene.block_radius, mass=scene.block_mass))
+    return model.solve(Launch(theta0=scene.theta0, height=scene.height))

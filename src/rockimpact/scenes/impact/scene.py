@@ -1,0 +1,253 @@
+"""The coupled impact's scene: every value of the paper's reference test, checked before any
+work, read from and written to scene files (TOML; ``theta0`` in degrees there).
+
+Coordinates: z up, the free surface at z = 0, the DEM box centred on the z axis. The far
+field is any registered backend (:mod:`rockimpact.farfield.backends`): ``"fe"``,
+``"fd"``, or ``"rigid"`` fixed walls that show what radiation changes.
+
+Impedance: ``impedance = "paper"`` keeps Table 2's E; ``"matched"`` takes E from the
+stratum's measured P-wave speed and density (and the stratum's density for the far field).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from ... import constants as paper
+from ...dem.laws import LinearCoulomb
+from ...errors import ParameterError, check_nonnegative, check_positive, check_range
+from ...farfield.backends import far_field_backend
+from ...farfield.mesh import check_far_field_geometry
+from ...materials import ElasticMaterial
+
+
+@dataclass
+class ImpactScene:
+    """Every value of the coupled impact, the paper's by default (SI units, angles in rad;
+    scene files give ``theta0`` in degrees).
+
+    Attributes
+    ----------
+    height : float
+        Fall height H [m]; V0 = sqrt(2 g H).
+    theta0 : float
+        Inclination of the velocity from the downward vertical, towards +x [rad].
+    block_radius, block_mass : float
+        R [m], m [kg] (Listolade: 0.45 m, 850 kg).
+    dem_width, dem_depth : float
+        DEM box b x b x depth [m] (the paper: a 4 m cube).
+    d50 : float
+        Median grain diameter [m].
+    cu : float
+        D60/D10 [-].
+    grain_density : float
+        rho_s [kg/m3].
+    kn_over_d : float
+        K_n/D50 [Pa].
+    kt_ratio : float
+        k_s/K_n [-].
+    friction : float
+        mu of the impact [-].
+    restitution : float
+        Normal restitution e_n of the impact's contact dashpots; 1 (none) is the paper's
+        choice, where friction is the only dissipation in the stratum [-].
+    deposition_friction : float
+        mu0 of the pluviation [-].
+    fall_height : float
+        Fall of the pluviation's rain [m].
+    farfield : str
+        A registered far-field backend (:func:`~rockimpact.farfield.far_field_names`):
+        "fe" (scikit-fem elements), "fd" (FLAC-style zones), "rigid" (fixed walls), or a
+        user's.
+    thickness : float
+        Far field beyond the DEM box, L [m].
+    element_size : float
+        l [m].
+    young, poisson, farfield_density, k0 : float
+        Far field E [Pa], nu [-], rho [kg/m3] and K0 [-] (Table 2).
+    impedance : str
+        "paper" (Table 2's E and rho) or "matched" (from the stratum's measured P-wave speed
+        and density).
+    subcycle : int
+        DEM steps per far-field step [-].
+    safety : float
+        DEM time step as a fraction of the critical one [-].
+    equilibrium_time : float
+        Stage iii's joint relaxation [s].
+    max_time : float
+        Longest impact [s]; the run stops earlier once the block has left the soil.
+    sample_every : int
+        Steps between probe and energy samples [-] (the block is sampled every step).
+    seed : int
+        Seed of the pluviation.
+    """
+
+    height: float = paper.FALL_HEIGHT
+    theta0: float = 0.0
+    block_radius: float = paper.BLOCK_RADIUS
+    block_mass: float = paper.BLOCK_MASS
+    dem_width: float = paper.DEM_WIDTH
+    dem_depth: float = paper.DEM_WIDTH
+    d50: float = paper.D50
+    cu: float = paper.CU
+    grain_density: float = paper.GRAIN_DENSITY
+    kn_over_d: float = paper.KN_OVER_D50
+    kt_ratio: float = paper.KT_RATIO
+    friction: float = paper.FRICTION
+    restitution: float = 1.0
+    deposition_friction: float = 0.0
+    fall_height: float = 0.2
+    farfield: str = "fe"
+    thickness: float = paper.FARFIELD_THICKNESS
+    element_size: float = paper.ELEMENT_SIZE
+    young: float = paper.FARFIELD_YOUNG
+    poisson: float = paper.FARFIELD_POISSON
+    farfield_density: float = paper.FARFIELD_DENSITY
+    k0: float = paper.K0
+    impedance: str = "paper"
+    subcycle: int = 1
+    safety: float = 0.25
+    equilibrium_time: float = 0.05
+    max_time: float = 0.15
+    sample_every: int = 20
+    seed: int = 1
+
+    def __post_init__(self):
+        for f in fields(self):  # and store plain Python numbers (the cache keys hash them)
+            kind = KINDS[f.type]
+            setattr(self, f.name, _checked_kind(f.name, getattr(self, f.name), kind,
+                                                UNITS[f.name]))
+        for name in NONNEGATIVE:
+            check_nonnegative(name, getattr(self, name), UNITS[name])
+        for name in POSITIVE:
+            check_positive(name, getattr(self, name), UNITS[name])
+        check_range("theta0", self.theta0, 0.0, 0.5 * math.pi, "rad")
+        self._check_components()
+        far_field_backend(self.farfield)  # a registered backend, or an error that lists them
+        if self.impedance not in ("paper", "matched"):
+            raise ParameterError(f"impedance must be 'paper' or 'matched', got {self.impedance!r}")
+        if 2.0 * self.block_radius >= self.dem_width:
+            raise ParameterError(f"the block (diameter {2 * self.block_radius:g} m) is wider than "
+                                 f"the DEM box (dem_width {self.dem_width:g} m)")
+        check_far_field_geometry(self.dem_width, self.dem_depth, self.element_size,
+                                 self.thickness)
+
+    def _check_components(self) -> None:
+        """The components check the rest (restitution, Cu, Poisson's ratio) with their units;
+        the box is checked here, to name the scene's keys."""
+        from ...generate import PSD
+
+        d_max = PSD(self.d50, self.cu).d_max
+        for name in ("dem_width", "dem_depth"):
+            if getattr(self, name) < 4.0 * d_max:
+                raise ParameterError(f"{name} {getattr(self, name):g} m is smaller than four of "
+                                     f"the largest grains ({4.0 * d_max:g} m)")
+        _ = self.pluviation(), self.law  # built to be checked
+        ElasticMaterial(self.young, self.poisson, self.farfield_density)
+
+    # ------------------------------------------------------------ scene files
+    @classmethod
+    def from_toml(cls, path, scale: str | None = None, **overrides) -> "ImpactScene":
+        """Read a scene file: keys as the attributes, ``theta0`` in degrees; an unknown key
+        is refused by name, before any work. ``scale`` and ``overrides`` (SI, radians) win
+        over the file."""
+        with open(path, "rb") as f:
+            try:
+                data = tomllib.load(f)
+            except tomllib.TOMLDecodeError as e:
+                raise ParameterError(f"scene file {path} is not valid TOML: {e}") from None
+        return cls.from_dict(data, scale, **overrides)
+
+    @classmethod
+    def from_dict(cls, data: dict, scale: str | None = None, **overrides) -> "ImpactScene":
+        """A scene from scene-file keys (``theta0`` in degrees) on top of the values of
+        ``scale`` (or the file's ``scale``; "paper" by default), then ``overrides``."""
+        known = {f.name for f in fields(cls)} | {"scale"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ParameterError(f"unknown scene key(s) {unknown}; known: {sorted(known)}")
+        scale = scale or data.get("scale", "paper")
+        if scale not in SCALES:
+            raise ParameterError(f"scale must be one of {sorted(SCALES)}, got {scale!r}")
+        values = dict(SCALES[scale])
+        values.update({k: v for k, v in data.items() if k != "scale"})
+        values.update(overrides)
+        if "theta0" in data and "theta0" not in overrides:
+            values["theta0"] = math.radians(_checked_kind("theta0", data["theta0"], float, "deg"))
+        return cls(**values)
+
+    def to_toml(self) -> str:
+        """The scene as a TOML file (``theta0`` in degrees)."""
+        lines = ["# rockimpact impact scene (SI units; theta0 in degrees)"]
+        for k, v in asdict(self).items():
+            if k == "theta0":
+                v = float(f"{math.degrees(v):.12g}")  # 30, not 29.999999999999996
+            lines.append(f"{k} = {json.dumps(v)}")
+        return "\n".join(lines) + "\n"
+
+    # ------------------------------------------------------------ components
+    def pluviation(self):
+        from ...generate import PSD, Pluviation
+
+        return Pluviation(PSD(self.d50, self.cu), (self.dem_width, self.dem_width, self.dem_depth),
+                          friction=self.deposition_friction, fall_height=self.fall_height,
+                          kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
+                          density=self.grain_density)
+
+    @property
+    def law(self) -> LinearCoulomb:
+        """The impact's contact law (Table 3; dashpots only if ``restitution`` < 1)."""
+        return LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
+                             friction=self.friction, restitution=self.restitution)
+
+
+#: Units of the scene's keys (SI; theta0 in rad here, in degrees in scene files).
+UNITS = {
+    "height": "m", "theta0": "rad", "block_radius": "m", "block_mass": "kg", "dem_width": "m",
+    "dem_depth": "m", "d50": "m", "cu": "-", "grain_density": "kg/m3", "kn_over_d": "Pa",
+    "kt_ratio": "-", "friction": "-", "restitution": "-", "deposition_friction": "-",
+    "fall_height": "m", "farfield": "", "thickness": "m", "element_size": "m", "young": "Pa",
+    "poisson": "-", "farfield_density": "kg/m3", "k0": "-", "impedance": "", "subcycle": "-",
+    "safety": "-", "equilibrium_time": "s", "max_time": "s", "sample_every": "steps",
+    "seed": "-",
+}
+#: Python kind of each annotation: scene values are checked against it and converted.
+KINDS = {"float": float, "int": int, "str": str}
+#: Keys that may be zero, and keys that must be positive (others have their own checks).
+NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_time", "seed")
+POSITIVE = ("height", "block_radius", "block_mass", "dem_width", "dem_depth", "d50",
+            "grain_density", "kn_over_d", "kt_ratio", "thickness", "element_size", "young",
+            "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every")
+
+
+def _checked_kind(name: str, value, kind: type, unit: str):
+    """``value`` as a ``kind`` (text, a whole number or a number), or a ParameterError that
+    names the key, its unit and the value."""
+    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_))
+    whole = number and isinstance(value, (int, np.integer))
+    ok = isinstance(value, str) if kind is str else whole if kind is int else number
+    if not ok:
+        what = "text" if kind is str else "a whole number" if kind is int else "a number"
+        units = f" [{unit}]" if unit else ""
+        hint = " (a plain number, in the unit shown)" if isinstance(value, str) else ""
+        raise ParameterError(f"{name} must be {what}{units}, got {value!r}{hint}")
+    return kind(value)
+
+
+#: Scales for ``--scale``: the paper's reference test, and a demo that runs in minutes.
+SCALES = {
+    "paper": {},
+    "demo": {"dem_width": 2.0, "dem_depth": 1.5, "thickness": 1.0, "element_size": 0.5,
+             "equilibrium_time": 0.03, "max_time": 0.12},
+}
+
+
+def scene_dict(scene: ImpactScene) -> dict:
+    """The scene as stored with its results (SI, radians)."""
+    return {"scene": "impact", **asdict(scene)}

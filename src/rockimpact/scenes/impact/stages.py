@@ -1,0 +1,151 @@
+"""The coupled impact built by the source paper's five stages (Sect. 3.1.1), each a set of
+components or an operation a reader can follow:
+
+i.   the far-field region: a hexahedral mesh around and below the DEM box (b x b x depth),
+     ``thickness`` L beyond it, elements of edge l, and the scene's far-field backend on it;
+ii.  the stratum, pluviated into the DEM box with mu0 while the far field is rigid (the
+     pluviation's box walls), from the stratum cache; its density and K0 are measured;
+iii. the far field gets the K0 geostatic stress with its outer faces fixed and a
+     mass-proportional settling damping, and is coupled to the grains through the
+     wall-zone coupler; both relax together (contact dashpots of restitution 0.5) for
+     ``equilibrium_time``;
+iv.  :class:`~rockimpact.farfield.geostatic.SwitchToAbsorbing` (Lysmer-Kuhlemeyer dashpots
+     on the outer faces, their edges pinned, the recorded reactions applied, the settling
+     damping released), :class:`~rockimpact.operations.RaiseFriction` to mu and
+     :class:`~rockimpact.operations.SetRestitution` to the scene's (1: the paper's, where
+     friction is the only dissipation in the DEM);
+v.   :class:`~rockimpact.operations.LaunchBlock`: the block created in contact with the
+     surface at the impact point, V0 = sqrt(2 g H) inclined theta0 from the downward
+     vertical towards +x.
+
+A far-field backend without the staged start (``geostatic = False`` in its registry entry,
+e.g. "rigid") takes stages iii-iv without the K0 stress and the switch.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...coupling.wallzone import WallZoneCoupler
+from ...dem.walls import box_planes
+from ...farfield.absorbing import LysmerKuhlemeyer, MassProportionalDamping
+from ...farfield.backends import far_field_backend
+from ...farfield.geostatic import SwitchToAbsorbing, start_geostatic
+from ...farfield.mesh import build_far_field_mesh
+from ...materials import ElasticMaterial
+from ...operations import LaunchBlock, RaiseFriction, SetRestitution
+from ...roles import Operation
+from ...simulation import Simulation
+from ...triggers import At
+from .scene import ImpactScene
+
+#: Restitution of the contact dashpots while stage iii settles the stratum [-].
+SETTLING_RESTITUTION = 0.5
+
+
+@dataclass
+class Prepared:
+    """What the stages built: the simulation with its block just launched, the launch, the
+    far field's material and whether it took the staged (geostatic) start, and the stages'
+    reports."""
+
+    sim: Simulation
+    scene: ImpactScene
+    launch: LaunchBlock
+    material: ElasticMaterial
+    staged: bool
+    stratum: dict
+    impedance: dict
+    stages: dict
+
+
+def stratum_impedance(scene: ImpactScene, packing, report: dict) -> dict:
+    """The stratum's P-wave speed under the impact's law (a floor pulse timed between two
+    slabs at 25 % and 70 % of its depth) and its bulk density, cached with the packing
+    [m/s, kg/m3]."""
+    from ...io.packings import cached_json
+    from ...measure.waves import p_wave_speed
+
+    def measure():
+        depth = scene.dem_depth
+        w = p_wave_speed(packing.copy(), scene.law,
+                         box_planes((0, 0, 0), (scene.dem_width, scene.dem_width, 10 * depth)),
+                         heights=(0.25 * depth, 0.7 * depth), slab=max(0.1, 1.2 * scene.d50),
+                         settle=0.0)
+        return {"speed": w.speed}
+
+    parameters = {"packing": scene.pluviation().parameters(), "law": str(scene.law)}
+    speed = cached_json("wave", parameters, scene.seed, measure)["speed"]
+    return {"stratum_p_wave_speed": speed, "stratum_density": report["density"]}
+
+
+def far_field_material(scene: ImpactScene, impedance: dict) -> ElasticMaterial:
+    """Table 2's material, or the one whose P-wave speed and density match the stratum's."""
+    if scene.impedance == "paper":
+        return ElasticMaterial(scene.young, scene.poisson, scene.farfield_density)
+    return ElasticMaterial.from_p_wave_speed(impedance["stratum_p_wave_speed"], scene.poisson,
+                                             impedance["stratum_density"])
+
+
+def far_field(scene: ImpactScene, material: ElasticMaterial, backend: str):
+    """Stages i and iii of the far field: the mesh, the scene's backend on it (with the
+    ``backend`` kernels) and, for a backend with the staged start, the K0 stress with the
+    outer faces fixed and a settling damping of about half the critical at the fundamental
+    mode (a quarter wave through the far field's depth). Returns (far field, staged)."""
+    mesh = build_far_field_mesh(scene.dem_width, scene.dem_depth, scene.element_size,
+                                thickness=scene.thickness)
+    entry = far_field_backend(scene.farfield)
+    ff = entry.build(mesh, material, backend=backend)
+    if entry.geostatic:
+        start_geostatic(ff, scene.k0, interface_load=False)  # the grains load the interface
+        omega = 2.0 * math.pi * material.p_wave_speed / (4.0 * (scene.dem_depth + scene.thickness))
+        ff.set_damping(MassProportionalDamping(omega))
+    return ff, entry.geostatic
+
+
+def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
+    """Stages iv and v, in the order they apply when stage iii ends."""
+    iv = [SwitchToAbsorbing(LysmerKuhlemeyer())] if staged else []
+    iv += [RaiseFriction(scene.friction), SetRestitution(scene.restitution)]
+    v = [LaunchBlock(scene.block_radius, scene.block_mass, scene.height, scene.theta0)]
+    return iv + v
+
+
+def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") -> Prepared:
+    """Stages i-v: a simulation whose block has just touched the stratum. ``backend`` picks
+    the kernels of the grains and of the far field."""
+    from ...io.packings import cached_packing
+
+    stages = {}
+    start = _time.perf_counter()
+    # ii. the stratum (cached), in the box's coordinates, then moved under z = 0
+    packing, report, cached = cached_packing(scene.pluviation(), scene.seed, progress=progress)
+    stages["stratum_seconds"], stages["stratum_cached"] = _time.perf_counter() - start, cached
+    impedance = stratum_impedance(scene, packing, report)
+    b, depth = scene.dem_width, scene.dem_depth
+    packing.position -= np.array([0.5 * b, 0.5 * b, depth])
+    t0 = _time.perf_counter()
+    # i and iii. the far field, coupled to the grains; both relax together
+    material = far_field_material(scene, impedance)
+    ff, staged = far_field(scene, material, backend)
+    settling = scene.law.replace(friction=scene.deposition_friction,
+                                 restitution=SETTLING_RESTITUTION)
+    sim = Simulation(packing, settling, coupler=WallZoneCoupler(ff, subcycle=scene.subcycle),
+                     safety=scene.safety, backend=backend, max_initial_overlap=0.05)
+    if scene.equilibrium_time > 0:
+        sim.run(until=At(seconds=sim.time + scene.equilibrium_time), progress=progress)
+    stages["equilibrium_seconds"] = _time.perf_counter() - t0
+    stages["equilibrium_steps"] = sim.step
+    stages["equilibrium_kinetic_per_grain"] = float(
+        0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
+    stages["equilibrium_far_field_kinetic"] = ff.energy().kinetic
+    # iv and v
+    operations = impact_operations(scene, staged)
+    sim.apply(*operations)
+    stratum = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
+                                      "d10", "d50", "d60", "seed")}
+    return Prepared(sim, scene, operations[-1], material, staged, stratum, impedance, stages)
