@@ -320,6 +320,25 @@ def test_an_interrupted_impact_keeps_what_it_computed(small_impact, stratum_cach
         assert reader.num_steps in (3, 4)
 
 
+def test_the_numpy_backend_reaches_the_far_field(small_impact, stratum_cache, monkeypatch):
+    """prepare(backend="numpy") runs the NumPy references of the grains and of the far field
+    (the far field used to keep its Numba kernels), and they agree with the Numba run."""
+    from rockimpact.dem import reference as dem_reference
+    from rockimpact.farfield import reference as farfield_reference
+    from rockimpact.scenes import impact as im
+
+    folder, _ = small_impact
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    scene = im.ImpactScene.from_toml(folder / "scene.toml", equilibrium_time=0.002)
+    runs = {backend: im.prepare(scene, backend=backend).sim for backend in ("numpy", "numba")}
+    plain = runs["numpy"]
+    assert plain.farfield.backend == "numpy" and plain.farfield.kernels is farfield_reference
+    assert plain.forces.backend is dem_reference and runs["numba"].farfield.backend == "numba"
+    u = {b: sim.farfield.node_displacement() for b, sim in runs.items()}
+    assert np.abs(u["numpy"]).max() > 0
+    assert np.allclose(u["numpy"], u["numba"], rtol=1e-6, atol=1e-9 * np.abs(u["numba"]).max())
+
+
 @pytest.mark.validation
 def test_fe_and_fd_agree_on_the_demo_scene():
     """On the demo scene (12,750 grains, 272 elements), where the grains carry the

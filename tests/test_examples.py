@@ -1,4 +1,5 @@
-"""Every example runs at smoke size and says something physical."""
+"""Every example runs at smoke size and says something physical: each has its own check
+here, and an example without one fails."""
 
 import importlib.util
 import os
@@ -7,37 +8,81 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("plot_*.py"))
+EXAMPLES = {p.stem: p for p in sorted((Path(__file__).parents[1] / "examples").glob("plot_*.py"))}
+SMOKE_AT_START = os.environ.get("ROCKIMPACT_SMOKE")
+CHECKS = {}
+
+
+def check(stem):
+    """Register the physical check of the example ``stem``."""
+    def register(func):
+        CHECKS[stem] = func
+        return func
+    return register
 
 
 def _load(path):
-    os.environ["ROCKIMPACT_SMOKE"] = "1"
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-def test_there_are_examples():
-    assert len(EXAMPLES) >= 3
+@pytest.mark.parametrize("stem", sorted(EXAMPLES))
+def test_example(stem, monkeypatch, stratum_cache):
+    assert stem in CHECKS, f"examples/{stem}.py has no physical check in tests/test_examples.py"
+    monkeypatch.setenv("ROCKIMPACT_SMOKE", "1")
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    CHECKS[stem](_load(EXAMPLES[stem]))
 
 
-def test_two_grain_collision_example():
-    m = _load(EXAMPLES[0])
+def test_the_examples_leave_the_environment_as_they_found_it():
+    """Runs after the examples (file order): the smoke flag they ran under is gone again,
+    so later tests run at full size."""
+    assert os.environ.get("ROCKIMPACT_SMOKE") == SMOKE_AT_START
+
+
+@check("plot_01_two_grain_collision")
+def _two_grains(m):
     assert m.force.max() == pytest.approx(m.F_MAX, rel=1e-2)
 
 
-def test_block_drop_example():
-    m = _load(EXAMPLES[1])
+@check("plot_02_block_drop")
+def _block_drop(m):
     assert m.summary.a_z_peak_g > 5.0 and m.summary.u_z_max > 0.02
 
 
-def test_stratum_rebound_example(stratum_cache, monkeypatch):
+@check("plot_03_stratum_rebound")
+def _stratum_rebound(m):
     """After the block leaves, the upper layer rises and decelerates (about g in free
     flight; the smoke scene's thin layer is still partly held), and the coordination under
     the block falls well below its start."""
-    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
-    m = _load(EXAMPLES[2])
     assert m.left and m.rise.max() > 0 and m.velocity[0] > 0
     assert 3.0 < m.deceleration < 12.0
     assert np.min(m.coordination) < 0.5 * m.coordination[0]
+
+
+@check("plot_04_custom_contact_law")
+def _custom_contact_law(m):
+    """The cohesive law's collision lasts and overlaps as the analytic solution says, on
+    both backends, and the grains leave at about the speed they came (no dissipation; the
+    pull that jumps on at touch costs an error of order dt, 0.3 % here)."""
+    for backend in ("numba", "numpy"):
+        duration, overlap, exit_speed = m.results[backend]
+        assert duration == pytest.approx(m.DURATION, rel=1e-2)
+        assert overlap == pytest.approx(m.OVERLAP, rel=1e-2)
+        assert exit_speed == pytest.approx(m.V0, rel=1e-2)
+    numba_run, numpy_run = m.results["numba"], m.results["numpy"]
+    assert numba_run == pytest.approx(numpy_run, rel=1e-9)  # one law, two backends
+    assert m.DURATION > 1.1 * m.DURATION_WITHOUT_COHESION  # the cohesion holds them longer
+
+
+@check("plot_05_custom_far_field")
+def _custom_far_field(m):
+    """The spring foundation carries the settled stratum (its spring balances the grains'
+    load on the floor), takes energy from the impact into its dashpot, and the coupled
+    ledger closes."""
+    assert m.settled_balance < 0.02
+    assert m.result.report["energy"]["radiated"] > 0
+    assert abs(m.result.summary.energy_error) < 0.02
+    assert m.result.summary.a_z_peak_g > 1.0

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from . import constants
 from .errors import check_positive, check_range
 
 
@@ -87,7 +88,7 @@ class GrainMaterial:
         Poisson's ratio of the grain solid [-]; used by Hertz-Mindlin contacts only.
     """
 
-    density: float = 2690.0
+    density: float = constants.GRAIN_DENSITY
     young: float = 70e9
     poisson: float = 0.25
 

@@ -32,7 +32,8 @@ class ImpactSummary:
     v_x_final, v_z_final : float
         Velocity at the end [m/s].
     e_z, e_x : float or None
-        Restitution |v_final / v_0| in z and x (None where the launch has no such component).
+        Restitution, the final over the launch velocity component in z and x, in absolute
+        value (None where the launch has no such component) [-].
     rot_energy_ratio : float
         Largest rotational energy over the energy at launch, E_rot,max / (m V0^2 / 2) [-].
     contact_duration : float

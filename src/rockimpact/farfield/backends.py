@@ -7,9 +7,9 @@ far-field mesh from the far field's material::
     build(mesh: FarFieldMesh, material: ElasticMaterial, backend: str = "numba") -> FarField
 
 ``geostatic`` says whether it takes the paper's staged start (the K0 initial stress with
-the outer faces fixed and a settling damping, then Lysmer-Kuhlemeyer dashpots; an
-:class:`~rockimpact.farfield.solver.ElasticFE` and its kin); a backend without it is used
-as built. A user's backend is one class and one call of :func:`register_far_field`
+the outer faces fixed and a settling damping, then Lysmer-Kuhlemeyer dashpots), which
+needs an :class:`~rockimpact.farfield.solver.ElasticFE` (or a subclass: the staging goes
+through its methods); a backend without it is used as built. A user's backend is one class and one call of :func:`register_far_field`
 (docs/extending.rst).
 """
 

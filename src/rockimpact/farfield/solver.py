@@ -50,8 +50,11 @@ class ElasticFE(FarField):
         The spatial operator (finite :class:`~rockimpact.farfield.operators.Elements` by
         default).
 
-    Between stages a scene changes it only through :meth:`fix`, :meth:`fix_dofs`, :meth:`release`,
-    :meth:`set_static_load`, :meth:`add_static_load` and :meth:`set_damping`.
+    Notes
+    -----
+    Between stages a scene changes it only through :meth:`fix`, :meth:`fix_dofs`,
+    :meth:`release`, :meth:`set_static_load`, :meth:`add_static_load` and
+    :meth:`set_damping`.
     """
 
     default_discretisation = Elements

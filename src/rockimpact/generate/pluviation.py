@@ -32,10 +32,11 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .. import constants
 from ..dem.laws import LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import ParameterError, RockImpactError, check_nonnegative, check_positive
@@ -46,7 +47,7 @@ from ..state import FIXED, ParticleState
 from ..triggers import Every, When
 from .psd import PSD, realised
 
-G = 9.81
+G = constants.GRAVITY
 
 
 class SettlingError(RockImpactError):
@@ -120,7 +121,7 @@ class _Lock(Operation):
             return
         p = sim.particles
         if 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1))) < self.level:
-            sim.law = replace(sim.law, friction=max(self.friction, sim.law.friction))
+            sim.law = sim.law.replace(friction=max(self.friction, sim.law.friction))
             self.time = sim.time
 
 
@@ -165,16 +166,16 @@ class Pluviation(Generator):
     size: tuple
     friction: float = 0.0
     fall_height: float = 0.2
-    kn_over_d: float = 90e6
-    kt_ratio: float = 0.25
+    kn_over_d: float = constants.KN_OVER_D50
+    kt_ratio: float = constants.KT_RATIO
     restitution: float = 0.5
     rotation: bool = False
-    density: float = 2690.0
+    density: float = constants.GRAIN_DENSITY
     ke_tolerance: float = 1e-6
     max_time: float = 20.0
     safety: float = 0.35
     lock_level: float = 1e-3
-    lock_friction: float = 0.35
+    lock_friction: float = constants.FRICTION
 
     def __post_init__(self):
         lx, ly, lz = (float(v) for v in self.size)

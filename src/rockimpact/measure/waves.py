@@ -13,7 +13,7 @@ corrects for the pulse's dispersion.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -68,13 +68,12 @@ def p_wave_speed(particles, law, planes, heights=(0.5, 1.5), slab: float = 0.1,
     margin = 2.0 * float(particles.radius.max())
     wall = FacetWall.rectangle((lo[0] - margin, lo[1] - margin, 0.0), (hi[0] - lo[0] + 2 * margin, 0, 0),
                                (0, hi[1] - lo[1] + 2 * margin, 0))
-    settle_law = law if settle_restitution is None else replace(law, restitution=settle_restitution)
+    settle_law = law if settle_restitution is None else law.replace(restitution=settle_restitution)
     sim = Simulation(particles, settle_law, planes=others, facet_walls=[wall], backend=backend,
                      max_initial_overlap=0.2)
     if settle > 0:
         sim.run(until=At(seconds=sim.time + settle))
     sim.law = law
-    sim.refresh()
     z = sim.particles.position[:, 2]
     if not (0 < heights[0] < heights[1] < z.max()):
         raise ParameterError(f"sensor heights {heights} m must lie inside the specimen "
@@ -121,7 +120,7 @@ def calibrate_stiffness(particles, law, planes, target_speed: float, tolerance: 
     first = measured = p_wave_speed(particles.copy(), law, planes, **kwargs)
     current = law
     for _ in range(max_runs - 1):
-        current = replace(current, kn_over_d=current.kn_over_d * (target_speed / measured.speed) ** 2)
+        current = current.replace(kn_over_d=current.kn_over_d * (target_speed / measured.speed) ** 2)
         measured = p_wave_speed(particles.copy(), current, planes, **kwargs)
         if abs(measured.speed - target_speed) <= tolerance * target_speed:
             return current, measured, first

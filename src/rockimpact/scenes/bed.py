@@ -13,14 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import constants
 from ..dem.laws import LinearCoulomb
 from ..dem.walls import Plane, box_planes
 from ..state import ParticleState
 
-BED_DENSITY = 2690.0  #: grain solid density of the bed [kg/m3]
+BED_DENSITY = constants.GRAIN_DENSITY  #: grain solid density of the bed [kg/m3]
 
-#: The benchmark's law: constant kn = 90 MPa x D50, ks = 0.25 kn, mu = 0.35, no damping.
-BENCHMARK_LAW = LinearCoulomb(kn=8.1e6, kt_ratio=0.25, friction=0.35)
+#: The benchmark's law: constant kn = 90 MPa x D50 (8.1e6 N/m, as the bench states it),
+#: ks = 0.25 kn, mu = 0.35, no damping.
+BENCHMARK_LAW = LinearCoulomb(kn=8.1e6, kt_ratio=constants.KT_RATIO, friction=constants.FRICTION)
 
 
 def _bed_file(name: str) -> tuple[Path, Path]:

@@ -7,7 +7,6 @@ specification; the tests run the same checks on both.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 from ...jit import specialise
@@ -24,17 +23,25 @@ FORCE_KERNELS = {"pair_forces": True, "gather_kick": True, "block_forces": True,
                  "facet_forces": False, "pair_elastic_energy": True}
 
 
-@dataclass(frozen=True)
 class ContactKernels:
-    """The force kernels of one contact law (signatures: :mod:`.forces`), and the law's NumPy
-    energy, with which the rigid partners' few contacts are summed."""
+    """The force kernels of one contact law (signatures: :mod:`.forces`), each compiled on
+    first use, and the law's NumPy ``energy``, with which the rigid partners' few contacts
+    are summed. ``kernels`` maps the names of :data:`FORCE_KERNELS` to ready functions (the
+    NumPy twins), or is filled on demand from the law's Numba functions."""
 
-    pair_forces: Callable
-    gather_kick: Callable
-    block_forces: Callable
-    facet_forces: Callable
-    pair_elastic_energy: Callable
-    energy: Callable
+    def __init__(self, law_class, energy: Callable, kernels: dict | None = None):
+        self.law_class, self.energy = law_class, energy
+        self._kernels = dict(kernels or {})
+
+    def __getattr__(self, name: str):
+        if name not in FORCE_KERNELS:
+            raise AttributeError(name)
+        if name not in self._kernels:
+            f = law_functions(self.law_class, ("force", "energy"))
+            self._kernels[name] = specialise(getattr(forces, name), self.law_class.__name__,
+                                             parallel=FORCE_KERNELS[name],
+                                             law_force=f["force"], law_energy=f["energy"])
+        return self._kernels[name]
 
 
 def law_functions(law_class, names) -> dict:
@@ -52,15 +59,10 @@ _compiled: dict = {}
 
 
 def for_law(law) -> ContactKernels:
-    """The force kernels compiled for ``law``'s class (once per class and process; Numba's
-    cache keeps them between processes)."""
+    """The force kernels compiled for ``law``'s class (each once per class and process, when
+    first called; Numba's cache keeps them between processes)."""
     cls = type(law)
     if cls not in _compiled:
-        f = law_functions(cls, ("force", "energy", "energy_reference"))
-        tag = cls.__name__
-        _compiled[cls] = ContactKernels(
-            **{name: specialise(getattr(forces, name), tag, parallel=parallel,
-                                law_force=f["force"], law_energy=f["energy"])
-               for name, parallel in FORCE_KERNELS.items()},
-            energy=f["energy_reference"])
+        law_functions(cls, ("force", "energy", "energy_reference"))
+        _compiled[cls] = ContactKernels(cls, cls.energy_reference)
     return _compiled[cls]

@@ -21,11 +21,10 @@ def for_law(law) -> ContactKernels:
     """The NumPy force kernels with ``law``'s NumPy twins bound."""
     f = law_functions(type(law), ("force_reference", "energy_reference"))
     force = {"law_force": f["force_reference"]}
-    return ContactKernels(
-        pair_forces=partial(forces.pair_forces, **force),
-        gather_kick=partial(forces.gather_kick, **force),
-        block_forces=partial(forces.block_forces, **force),
-        facet_forces=partial(forces.facet_forces, **force),
-        pair_elastic_energy=partial(forces.pair_elastic_energy,
-                                    law_energy=f["energy_reference"]),
-        energy=f["energy_reference"])
+    return ContactKernels(type(law), f["energy_reference"], {
+        "pair_forces": partial(forces.pair_forces, **force),
+        "gather_kick": partial(forces.gather_kick, **force),
+        "block_forces": partial(forces.block_forces, **force),
+        "facet_forces": partial(forces.facet_forces, **force),
+        "pair_elastic_energy": partial(forces.pair_elastic_energy,
+                                       law_energy=f["energy_reference"])})

@@ -36,6 +36,7 @@ from ...farfield.absorbing import LysmerKuhlemeyer, MassProportionalDamping
 from ...farfield.backends import far_field_backend
 from ...farfield.geostatic import SwitchToAbsorbing, start_geostatic
 from ...farfield.mesh import build_far_field_mesh
+from ...farfield.solver import ElasticFE
 from ...materials import ElasticMaterial
 from ...operations import LaunchBlock, RaiseFriction, SetRestitution
 from ...roles import Operation
@@ -100,6 +101,9 @@ def far_field(scene: ImpactScene, material: ElasticMaterial, backend: str):
                                 thickness=scene.thickness)
     entry = far_field_backend(scene.farfield)
     ff = entry.build(mesh, material, backend=backend)
+    if entry.geostatic and not isinstance(ff, ElasticFE):
+        raise TypeError(f"far-field backend {entry.name!r} asks for the staged start, which "
+                        f"takes an ElasticFE; it built a {type(ff).__name__}")
     if entry.geostatic:
         start_geostatic(ff, scene.k0, interface_load=False)  # the grains load the interface
         omega = 2.0 * math.pi * material.p_wave_speed / (4.0 * (scene.dem_depth + scene.thickness))
