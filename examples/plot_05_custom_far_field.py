@@ -44,6 +44,7 @@ class SpringFoundation(FarField):
         z = mesh.mesh.p[2, nodes]
         self.floor = nodes[np.abs(z - z.min()) < 1e-9]  # the plate's nodes
         self.u = self.v = 0.0  # the plate's displacement [m] and velocity [m/s], up
+        self.load = 0.0  # the grains' vertical load on it in the last step [N]
         self._u_nodes = np.zeros((mesh.n_nodes, 3))
         self._v_nodes = np.zeros((mesh.n_nodes, 3))
         self._kinetic = self._strain = self._dashpot = self._work = 0.0
@@ -63,7 +64,7 @@ class SpringFoundation(FarField):
 
     def advance(self, dt: float, loads: InterfaceLoads) -> float:
         on_plate = np.isin(loads.node_ids, self.floor)
-        force = float(loads.forces[on_plate, 2].sum())
+        force = self.load = float(loads.forces[on_plate, 2].sum())
         half = 0.5 * dt * self.c
         v = ((self.m - half) * self.v + dt * (force - self.k * self.u)) / (self.m + half)
         vbar = 0.5 * (self.v + v)
@@ -118,10 +119,7 @@ else:
 prepared = impact.prepare(scene)
 sim = prepared.sim
 plate = sim.farfield
-wall = sim.coupler.wall
-floor_vertices = np.isin(sim.coupler.nodes, plate.floor)
-load = float(wall.vertex_force[floor_vertices, 2].sum())  # the grains' push on the floor
-spring = plate.k * plate.u
+load, spring = plate.load, plate.k * plate.u  # at the end of stage iii
 settled_balance = abs(spring - load) / abs(load)
 recorder = PlateRecorder(plate.floor)
 sim.recorders.append(recorder)

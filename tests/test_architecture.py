@@ -71,7 +71,8 @@ def test_kernels_import_nothing_from_the_object_layer(kernels):
 
 
 def test_the_roles_import_no_component():
-    assert imports_of(MODULES["rockimpact.roles"]) == set()
+    imported = imports_of(MODULES["rockimpact.roles"])
+    assert all(_under(i, "rockimpact.errors") for i in imported), imported
 
 
 @pytest.mark.parametrize("room, names", [
@@ -80,7 +81,7 @@ def test_the_roles_import_no_component():
     ("rockimpact.farfield", ["ElasticFE", "ElasticFD", "RigidFarField", "LysmerKuhlemeyer",
                              "build_far_field_mesh", "register_far_field", "far_field_names",
                              "start_geostatic", "SwitchToAbsorbing"]),
-    ("rockimpact.coupling", ["WallZoneCoupler", "CoupledEnergy", "coupled_energy"]),
+    ("rockimpact.coupling", ["WallZoneCoupler", "CoupledEnergy"]),
     ("rockimpact.macro", ["BIMPAM", "Launch", "BIMPAMParameters"]),
 ])
 def test_each_room_gives_its_public_names_without_deep_imports(room, names):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rockimpact import ElasticMaterial, LinearCoulomb, ParameterError, ParticleState, Simulation
-from rockimpact.coupling import WallZoneCoupler, coupled_energy
+from rockimpact.coupling import WallZoneCoupler
 from rockimpact.dem.block import sphere_block
 from rockimpact.farfield.absorbing import LysmerKuhlemeyer
 from rockimpact.farfield.mesh import ABSORBING_FACES, build_far_field_mesh
@@ -83,7 +83,7 @@ def test_power_sent_equals_power_received_each_step_and_the_works_cancel():
     scale = np.abs(pairs).max()
     assert scale > 0
     assert np.abs(pairs[:, 0] - pairs[:, 1]).max() < 1e-12 * scale
-    e = coupled_energy(sim)
+    e = sim.coupled_energy()
     # work of the walls on the grains and of the grains on the far field: equal and
     # opposite, up to the half step by which their trapezoids are staggered
     assert abs(e.interface_dem + e.interface_far_field) < 5e-3 * abs(e.interface_dem)
@@ -92,9 +92,9 @@ def test_power_sent_equals_power_received_each_step_and_the_works_cancel():
 
 def test_coupled_energy_is_conserved_without_friction_or_dashpots():
     sim, _ = _small_scene()
-    start = coupled_energy(sim).total
+    start = sim.coupled_energy().total
     sim.run(until=0.06)
-    e = coupled_energy(sim)
+    e = sim.coupled_energy()
     assert e.far_field_kinetic + e.far_field_strain > 0.05 * _e_kin0()  # the far field took part
     assert abs(e.total - start) < 5e-3 * _e_kin0()
 
@@ -102,9 +102,9 @@ def test_coupled_energy_is_conserved_without_friction_or_dashpots():
 @pytest.mark.parametrize("subcycle", [1, 4])
 def test_coupled_ledger_closes_with_friction_and_dashpots(subcycle):
     sim, _ = _small_scene(friction=0.35, restitution=0.5, absorbing=True, subcycle=subcycle)
-    start = coupled_energy(sim).total
+    start = sim.coupled_energy().total
     sim.run(until=0.06)
-    e = coupled_energy(sim)
+    e = sim.coupled_energy()
     assert e.radiated > 0.05 * _e_kin0() and e.friction > 0
     assert abs(e.total - start) < 2e-2 * _e_kin0()
 
@@ -125,6 +125,36 @@ def test_fe_and_fd_far_fields_give_the_same_block_response():
     z0 = _small_scene()[0].block.position[2]
     assert (z0 - out["fd"][0]) == pytest.approx(z0 - out["fe"][0], rel=0.1)
     assert out["fd"][1] > 0 and out["fe"][1] > 0  # both rebound
+
+
+def test_a_rigid_far_field_is_the_fixed_box():
+    """The rigid backend, coupled like the elastic ones, is the DEM box's five fixed walls:
+    the block and the grains move as with fixed planes there (to round-off), no work
+    crosses the interface, and the grains' ledger closes."""
+    from rockimpact.dem.walls import box_planes
+    from rockimpact.farfield import RigidFarField
+
+    mesh = build_far_field_mesh(B, DEPTH, H, thickness=H)
+    sims = []
+    for walls in ("planes", "rigid"):
+        reference, _ = _small_scene(friction=0.35)
+        grains, block = reference.particles.copy(), sphere_block(
+            0.15, BLOCK_MASS, reference.block.position.copy(), V0)
+        if walls == "planes":
+            sim = Simulation(grains, reference.law, block=block, safety=0.2,
+                             planes=box_planes((-B / 2, -B / 2, -DEPTH), (B / 2, B / 2, 10.0)),
+                             max_initial_overlap=0.02)
+        else:
+            sim = Simulation(grains, reference.law, block=block, safety=0.2,
+                             coupler=WallZoneCoupler(RigidFarField(mesh)),
+                             max_initial_overlap=0.02)
+        sim.run(until=0.03)
+        sims.append(sim)
+    planes, rigid = sims
+    assert planes.dt == rigid.dt
+    assert rigid.block.position == pytest.approx(planes.block.position, rel=1e-6, abs=1e-9)
+    assert rigid.block.velocity == pytest.approx(planes.block.velocity, rel=1e-6, abs=1e-9)
+    assert rigid.coupler.work_sent == 0.0 and abs(rigid.energy().error) < 5e-3 * _e_kin0()
 
 
 def test_subcycle_must_be_a_whole_number():
@@ -151,7 +181,7 @@ def test_impact_scene_files_and_bad_input(tmp_path):
             ("dem_width", 0.8, r"wider than the DEM box \(dem_width 0.8 m\)"),
             ("thickness", 0.25, r"thinner than one element \(element_size 0.5 m\)"),
             ("height", -1.0, r"height must be positive.*\[m\]"),
-            ("farfield", "bem", r"farfield must be one of \['fe', 'fd', 'rigid'\], got 'bem'"),
+            ("farfield", "bem", r"farfield must be one of \['fe', 'fd', 'rigid'.*\], got 'bem'"),
             ("element_size", 0.3, r"element_size 0.3 m must divide dem_width 4 \[m\]"),
             ("restitution", 1.5, r"restitution must lie in \[0.0, 1.0\], got 1.5"),
             ("scale", "huge", r"scale must be one of \['demo', 'paper'\]"),
@@ -333,7 +363,8 @@ def test_the_numpy_backend_reaches_the_far_field(small_impact, stratum_cache, mo
     runs = {backend: im.prepare(scene, backend=backend).sim for backend in ("numpy", "numba")}
     plain = runs["numpy"]
     assert plain.farfield.backend == "numpy" and plain.farfield.kernels is farfield_reference
-    assert plain.forces.backend is dem_reference and runs["numba"].farfield.backend == "numba"
+    assert plain.forces.backend == "numpy" and runs["numba"].farfield.backend == "numba"
+    assert plain.forces.kernels.pair_forces.func is dem_reference.forces.pair_forces
     u = {b: sim.farfield.node_displacement() for b, sim in runs.items()}
     assert np.abs(u["numpy"]).max() > 0
     assert np.allclose(u["numpy"], u["numba"], rtol=1e-6, atol=1e-9 * np.abs(u["numba"]).max())

@@ -1,5 +1,5 @@
-"""The worked examples of the docs run: every ``code-block:: python`` of the pages listed
-here executes, in order, and checks what it claims."""
+"""The worked examples of the docs run: the ``code-block:: python`` blocks of each page
+listed here execute in order, in one namespace, and check what they claim."""
 
 import re
 from pathlib import Path
@@ -23,9 +23,11 @@ def python_blocks(page: Path) -> list[str]:
     return blocks
 
 
-@pytest.mark.parametrize("page", ["extending.rst"])
-def test_worked_examples_run(page):
+@pytest.mark.parametrize("page, n_blocks", [("extending.rst", 2), ("farfield.rst", 1),
+                                            ("bimpam.rst", 1)])
+def test_worked_examples_run(page, n_blocks):
     blocks = python_blocks(DOCS / page)
-    assert len(blocks) >= 2
-    for block in blocks:
-        exec(compile(block, f"{page} (block)", "exec"), {"__name__": "docs"})
+    assert len(blocks) == n_blocks
+    namespace = {"__name__": "docs"}
+    for k, block in enumerate(blocks):
+        exec(compile(block, f"{page} (block {k + 1})", "exec"), namespace)

@@ -100,3 +100,24 @@ def test_grains_of_prescribed_motion_are_booked_as_work(backend):
     e = sim.energy()
     assert e.wall_work > 0.01  # the driver pushed
     assert abs(e.error) < 2e-3 * e.wall_work
+
+
+def test_the_ledger_closes_through_a_hertz_block_impact(backend):
+    """A 5 kg block hits a grain resting on a floor, Hertz contacts without dashpots: the
+    balance stays within 2e-3 of the block's kinetic energy at every step, at the peak of
+    the compression too (the block's contacts store their energy with the rigid-partner
+    moduli, as their force has them)."""
+    from rockimpact import HertzMindlin, ParticleState, sphere_block
+    from rockimpact.measure import EnergyRecorder
+    from rockimpact.triggers import Every
+
+    grain = ParticleState.spheres([[0.5, 0.5, 0.05]], 0.05, 2690.0)
+    block = sphere_block(0.15, 5.0, (0.5, 0.5, 0.25 + 1e-4), velocity=(0.0, 0.0, -2.0))
+    law = HertzMindlin(young=5e7, poisson=0.25, friction=0.3)
+    energy = EnergyRecorder(Every())
+    sim = Simulation(grain, law, planes=box_planes((0, 0, 0), (1, 1, 1)), block=block,
+                     safety=0.05, backend=backend, recorders=[energy])
+    sim.run(until=At(seconds=0.01))
+    e_in = 0.5 * 5.0 * 4.0
+    assert energy.table["elastic"].max() > 0.3 * e_in  # the contacts stored much of it
+    assert np.abs(energy.table["error"]).max() < 2e-3 * e_in

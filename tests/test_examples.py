@@ -28,18 +28,36 @@ def _load(path):
     return module
 
 
+@pytest.fixture
+def registry():
+    """The far-field backends registered now; the ones an example adds are removed after it."""
+    from rockimpact.farfield import far_field_names, unregister_far_field
+
+    before = far_field_names()
+    yield
+    for name in set(far_field_names()) - set(before):
+        unregister_far_field(name)
+
+
 @pytest.mark.parametrize("stem", sorted(EXAMPLES))
-def test_example(stem, monkeypatch, stratum_cache):
+def test_example(stem, monkeypatch, stratum_cache, registry):
     assert stem in CHECKS, f"examples/{stem}.py has no physical check in tests/test_examples.py"
     monkeypatch.setenv("ROCKIMPACT_SMOKE", "1")
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
     CHECKS[stem](_load(EXAMPLES[stem]))
 
 
-def test_the_examples_leave_the_environment_as_they_found_it():
-    """Runs after the examples (file order): the smoke flag they ran under is gone again,
-    so later tests run at full size."""
+def test_every_example_has_a_check_and_every_check_an_example():
+    assert EXAMPLES and set(CHECKS) == set(EXAMPLES)
+
+
+def test_the_examples_leave_the_environment_and_the_registry_as_they_found_them():
+    """Runs after the examples (file order): the smoke flag they ran under is gone again, so
+    later tests run at full size, and the far-field backend an example registered is gone."""
+    from rockimpact.farfield import far_field_names
+
     assert os.environ.get("ROCKIMPACT_SMOKE") == SMOKE_AT_START
+    assert far_field_names() == ["fe", "fd", "rigid"]
 
 
 @check("plot_01_two_grain_collision")
@@ -74,7 +92,7 @@ def _custom_contact_law(m):
         assert exit_speed == pytest.approx(m.V0, rel=1e-2)
     numba_run, numpy_run = m.results["numba"], m.results["numpy"]
     assert numba_run == pytest.approx(numpy_run, rel=1e-9)  # one law, two backends
-    assert m.DURATION > 1.1 * m.DURATION_WITHOUT_COHESION  # the cohesion holds them longer
+    assert numba_run[0] > 1.1 * m.DURATION_WITHOUT_COHESION  # the cohesion holds them longer
 
 
 @check("plot_05_custom_far_field")

@@ -140,3 +140,44 @@ def test_fixed_grain_power_agrees():
     for backend in (kernels, reference):
         got = backend.fixed_power(fixed, force, torque, mass, vel, omega, gravity)
         assert got == pytest.approx(expected, rel=1e-12)
+
+
+def _sticky_law(pull):
+    """A class named ``Sticky`` (the same module and name at every call) whose force is the
+    linear law's plus a constant ``pull`` [N] along the normal."""
+    import numba
+    from dataclasses import dataclass
+
+    from rockimpact.dem.laws.linear import linear_force
+    from rockimpact.jit import DEM_OPTIONS
+
+    @numba.njit(inline="always", **DEM_OPTIONS)
+    def sticky_force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz, r_eff, m_eff, P, dt):
+        fx, fy, fz, sx, sy, sz, ef, ed = linear_force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz,
+                                                      r_eff, m_eff, P, dt)
+        return fx + pull * nx, fy + pull * ny, fz + pull * nz, sx, sy, sz, ef, ed
+
+    @dataclass(frozen=True)
+    class Sticky(LinearCoulomb):  # the linear law's twins and energy: unused here
+        force = staticmethod(sticky_force)
+
+    return Sticky
+
+
+def test_two_laws_of_the_same_name_never_share_compiled_kernels():
+    """The force kernels are compiled per law class and cached on disk under a digest of the
+    law's code: two classes of one name and module, whose forces differ, get their own."""
+    pos = np.array([[0.0, 0, 0], [0.059, 0, 0]])
+    radius, mass = np.full(2, 0.03), np.full(2, 1.0)
+    offsets, partners = np.array([0, 1, 1]), np.array([1])
+    forces = []
+    for pull in (0.0, 250.0):
+        law = _sticky_law(pull)(kn=1e6, friction=0.3)
+        k = kernels.for_law(law)
+        force, torque = np.zeros((2, 3)), np.zeros((2, 3))
+        k.pair_forces(pos, np.zeros((2, 3)), np.zeros((2, 3)), radius, mass, offsets,
+                      partners, np.zeros((1, 3)), np.zeros((1, 6)), np.ones(1, np.uint8),
+                      force, torque, law.kernel_parameters("grain"), 1e-5, False, False, False)
+        forces.append(force[0, 0])
+    assert forces[0] == pytest.approx(-1e6 * 0.001)  # the overlap pushes the row grain back
+    assert forces[1] - forces[0] == pytest.approx(250.0)

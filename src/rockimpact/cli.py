@@ -8,7 +8,7 @@
                       [--option NAME=VALUE ...] [--json] [--out FILE]
     rockimpact bimpam sweep --heights H ... --thetas DEG ... --out DIR [--me MPa]
     rockimpact impact [SCENE.toml] [--height H] [--theta DEG] [--scale demo|paper]
-                      [--farfield fe|fd|rigid] [--paraview] [--json] [--out DIR]
+                      [--farfield NAME] [--paraview] [--json] [--out DIR]
     rockimpact bench {throughput,stability} [args...]
 """
 
@@ -207,7 +207,7 @@ def _bimpam(args) -> int:
     from .summary import ImpactSummary
 
     if args.height is None and args.speed is None:
-        args.height = 4.9  # the seed's reference test; Launch refuses both at once
+        args.height = constants.FALL_HEIGHT  # the reference test; Launch refuses both at once
     for name in ("theta", "slope"):
         value = getattr(args, name)
         if not 0.0 <= value < 90.0:
@@ -273,7 +273,7 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="drop the paper's block into the shipped settled bed")
     d.add_argument("--out", default="results/demo", help="output folder")
-    d.add_argument("--height", type=float, default=4.9, help="fall height H [m]")
+    d.add_argument("--height", type=float, default=constants.FALL_HEIGHT, help="fall height H [m]")
     d.add_argument("--theta", type=float, default=0.0, help="inclination from the vertical [deg]")
     d.add_argument("--max-time", type=float, default=0.15, help="longest impact [s]")
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -282,8 +282,8 @@ def main(argv=None) -> int:
     st = sub.add_parser("stratum", help="pluviate a granular stratum (cached by parameters)")
     st.add_argument("--size", type=float, nargs=3, required=True, metavar=("LX", "LY", "LZ"),
                     help="box [m]")
-    st.add_argument("--d50", type=float, default=0.09, help="median diameter [m]")
-    st.add_argument("--cu", type=float, default=1.5, help="D60/D10 [-]")
+    st.add_argument("--d50", type=float, default=constants.D50, help="median diameter [m]")
+    st.add_argument("--cu", type=float, default=constants.CU, help="D60/D10 [-]")
     st.add_argument("--mu0", type=float, default=None, help="deposition friction [-] (0)")
     st.add_argument("--fall-height", type=float, default=0.2, help="fall of the rain [m]")
     st.add_argument("--dr", type=float, default=None, help="target relative density [-]: mu0 is searched on a small specimen "
@@ -299,8 +299,10 @@ def main(argv=None) -> int:
         def default(value):
             return argparse.SUPPRESS if inherit else value
 
-        parser.add_argument("--mass", type=float, default=default(850.0), help="block mass [kg]")
-        parser.add_argument("--radius", type=float, default=default(0.45), help="block radius [m]")
+        parser.add_argument("--mass", type=float, default=default(constants.BLOCK_MASS),
+                            help="block mass [kg]")
+        parser.add_argument("--radius", type=float, default=default(constants.BLOCK_RADIUS),
+                            help="block radius [m]")
         parser.add_argument("--aspect", type=float, default=default(1.0), help="ellipse A/C [-]")
         parser.add_argument("--dt", type=float, default=default(4e-5), help="largest time step [s]")
         parser.add_argument("--set", action="append", default=default(None), metavar="NAME=VALUE",

@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 
-from .errors import check_nonnegative, check_positive, check_range
+from .errors import ParameterError, check_nonnegative, check_positive, check_range
+from .dem.block import launch_velocity, sphere_block
 from .roles import ContactLaw, Operation
 from .triggers import Trigger
 
@@ -49,9 +50,12 @@ class SetRestitution(Operation):
 def resting_height(particles, center_xy, radius: float) -> float:
     """Height [m] of the centre of a sphere of ``radius`` [m] lowered vertically at
     ``center_xy`` [m] until it touches its first grain: max of z_g + sqrt((R + r)^2 - rho^2)."""
-    rho2 = np.sum((particles.position[:, :2] - center_xy) ** 2, axis=1)
+    rho2 = np.sum((particles.position[:, :2] - np.asarray(center_xy)) ** 2, axis=1)
     reach2 = (radius + particles.radius) ** 2
     under = rho2 < reach2
+    if not under.any():
+        raise ParameterError(f"no grain lies under a sphere of radius {radius:g} m at "
+                             f"(x, y) = {tuple(float(c) for c in center_xy)} [m]")
     return float(np.max(particles.position[under, 2] + np.sqrt(reach2[under] - rho2[under])))
 
 
@@ -76,8 +80,6 @@ class LaunchBlock(Operation):
         self.position = self.velocity = None
 
     def apply(self, sim) -> None:
-        from .dem.block import launch_velocity, sphere_block
-
         z_c = resting_height(sim.particles, self.center_xy, self.radius) + 1e-6
         self.position = np.array([*self.center_xy, z_c])
         self.velocity = launch_velocity(self.height, self.theta0)

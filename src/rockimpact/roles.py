@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Callable, ClassVar
 
 import numpy as np
 
+from .errors import ParameterError
+
 if TYPE_CHECKING:  # annotations only: the roles import no engine
     from .dem.walls import FacetWall
     from .materials import ElasticMaterial
@@ -55,6 +57,16 @@ class ContactLaw(ABC):
     energy: ClassVar[Callable]
     energy_reference: ClassVar[Callable]
 
+    #: The functions a law class supplies.
+    FUNCTIONS = ("force", "force_reference", "energy", "energy_reference")
+
+    def __new__(cls, *args, **kwargs):
+        missing = [n for n in ContactLaw.FUNCTIONS if not callable(getattr(cls, n, None))]
+        if missing:
+            raise TypeError(f"contact law {cls.__name__} does not define {missing} (class "
+                            "attributes: rockimpact.roles.ContactLaw)")
+        return super().__new__(cls)
+
     @abstractmethod
     def kernel_parameters(self, partner: str) -> np.ndarray:
         """The float vector ``P`` the law's functions read, for a contact with ``partner``
@@ -75,7 +87,13 @@ class ContactLaw(ABC):
         return True
 
     def replace(self, **changes) -> "ContactLaw":
-        """The same law with ``changes`` to its parameters (e.g. ``friction=0.35``)."""
+        """The same law with ``changes`` to its parameters (e.g. ``friction=0.35``); a
+        parameter the law does not have is refused by name."""
+        known = {f.name for f in dataclasses.fields(self)} if dataclasses.is_dataclass(self) else set()
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ParameterError(f"contact law {type(self).__name__} has no parameter(s) "
+                                 f"{unknown}; it has {sorted(known)}")
         return dataclasses.replace(self, **changes)
 
 

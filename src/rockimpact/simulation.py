@@ -30,6 +30,13 @@ __all__ = ["EnergyBudget", "FarFieldFields", "Simulation", "Snapshot"]
 _NO_LOADS = InterfaceLoads(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
 
 
+def _gravity_vector(gravity) -> np.ndarray:
+    g = np.array(gravity, dtype=np.float64)
+    if g.shape != (3,) or not np.isfinite(g).all():
+        raise ParameterError(f"gravity must be a finite 3-vector [m/s2], got {gravity!r}")
+    return g
+
+
 @dataclass(frozen=True)
 class FarFieldFields:
     """The far field as recorders see it.
@@ -147,8 +154,8 @@ class Simulation:
             non-finite check; recorders whose trigger fires; stop if ``until`` fires
 
     A scene without a block, facets, far field, operations or recorders skips those
-    phases. Replacing a component through its attribute (``sim.law = ...``) refreshes what
-    depends on it; an operation that changes the grains' masses or flags is followed by
+    phases. Assigning ``sim.law``, ``sim.gravity`` or ``sim.planes`` refreshes what depends
+    on them; operations that change the grains' masses or flags are followed by
     :meth:`refresh`.
     """
 
@@ -166,12 +173,10 @@ class Simulation:
             raise ParameterError(f"backend must be one of {sorted(BACKENDS)}, got {backend!r}")
         particles.validate()
         self.particles = particles
-        self.planes = list(planes or [])
+        self._planes = list(planes or [])
         self.facet_walls = list(facet_walls or [])
         self.block = block
-        self.gravity = np.asarray(gravity, dtype=np.float64)
-        if self.gravity.shape != (3,) or not np.isfinite(self.gravity).all():
-            raise ParameterError(f"gravity must be a finite 3-vector [m/s2], got {gravity!r}")
+        self._gravity = _gravity_vector(gravity)
         self.backend = backend
         self._attach_far_field(farfield, coupler)
         self.operations = list(operations or [])
@@ -181,9 +186,9 @@ class Simulation:
         self.wall_seconds = 0.0
         self.ledger = GrainLedger()
         law = law if law is not None else LinearCoulomb(kn_over_d=constants.KN_OVER_D50)
-        self.forces = ContactForces(law, self.planes, len(particles),
+        self.forces = ContactForces(law, self._planes, len(particles),
                                     block is not None or bool(self.facet_walls), backend)
-        self.integrator = VelocityVerlet(self.gravity, backend)
+        self.integrator = VelocityVerlet(self._gravity, backend)
         self.refresh()
 
         self.dt_critical, self._critical_reason = critical_time_step(
@@ -220,6 +225,28 @@ class Simulation:
                 if not any(wall is w for w in self.facet_walls):
                     self.facet_walls.append(wall)
         self.farfield, self.coupler = farfield, coupler
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Acceleration of gravity (3,) [m/s2]; assign a new vector to change it."""
+        return self._gravity
+
+    @gravity.setter
+    def gravity(self, gravity) -> None:
+        self._gravity = _gravity_vector(gravity)
+        self.integrator.gravity = self._gravity
+
+    @property
+    def planes(self) -> list[Plane]:
+        """The fixed planes; assign a new list to change them (their contacts start afresh)."""
+        return self._planes
+
+    @planes.setter
+    def planes(self, planes) -> None:
+        self._planes = list(planes)
+        self.forces.planes = self._planes
+        self.contacts.plane_shear = np.zeros((len(self.particles), len(self._planes), 3))
+        self.refresh()
 
     @property
     def law(self) -> ContactLaw:
@@ -304,7 +331,14 @@ class Simulation:
     def _finish_recorders(self, strict: bool = True) -> None:
         """Every recorder's ``finish``. Not ``strict`` (a run already stopped by an
         exception), a recorder that fails only warns, so that exception is the one raised."""
-        snap = self.snapshot()
+        try:
+            snap = self.snapshot()
+        except Exception as e:
+            if strict:
+                raise
+            warnings.warn(f"no snapshot for the recorders' finish after the run stopped: {e}",
+                          RuntimeWarning, stacklevel=3)
+            return
         for rec in self.recorders:
             try:
                 rec.finish(snap)
@@ -339,9 +373,11 @@ class Simulation:
         self.time += dt
 
     def _contact_forces(self, dt: float) -> None:
-        ef, ed, work = self.forces.compute(dt, self.particles, self.contacts, self.block,
-                                           self.facet_walls)
-        self.ledger.book(friction=ef, damping=ed, wall_work=work)
+        ef, ed, works = self.forces.compute(dt, self.particles, self.contacts, self.block,
+                                            self.facet_walls)
+        for work in works:
+            self.ledger.book(wall_work=work)
+        self.ledger.book(friction=ef, damping=ed)
 
     def _kick(self, dt: float) -> None:
         self.integrator.second_half(dt, self.particles, self.contacts, self.block, self.forces,

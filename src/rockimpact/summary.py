@@ -28,7 +28,7 @@ class ImpactSummary:
     u_z_max : float
         Largest penetration [m].
     u_x_final : float
-        Horizontal position at the end [m].
+        Horizontal displacement since the launch, at the end [m].
     v_x_final, v_z_final : float
         Velocity at the end [m/s].
     e_z, e_x : float or None
@@ -39,9 +39,10 @@ class ImpactSummary:
     contact_duration : float
         [s].
     e_kin_in : float
-        Kinetic energy at launch [J].
+        Kinetic energy at launch [J] (BIMPAM counts an initial spin in it too).
     energy_error : float
-        The energy ledger's residual over ``e_kin_in`` [-].
+        The energy ledger's residual over ``e_kin_in`` [-]: a DEM run's at the end of the
+        impact, BIMPAM's largest along it.
     """
 
     a_z_peak_g: float
@@ -71,10 +72,6 @@ class ImpactSummary:
     def as_dict(self) -> dict:
         """Every field (None where undefined), JSON-ready."""
         return {k: _plain(v) for k, v in asdict(self).items()}
-
-    def shared(self) -> dict:
-        """The fields both models define."""
-        return {k: _plain(getattr(self, k)) for k in self.keys()}
 
     @classmethod
     def from_block_table(cls, table, position0, v0, velocity, energy_error: float,

@@ -55,8 +55,3 @@ class CoupledEnergy:
         return cls(dem.kinetic, dem.rotational, dem.elastic, dem.potential, dem.friction,
                    dem.damping, *parts, interface_dem=dem.wall_work,
                    interface_far_field=work_sent)
-
-
-def coupled_energy(sim) -> CoupledEnergy:
-    """The ledger of ``sim`` now (:meth:`rockimpact.Simulation.coupled_energy`)."""
-    return sim.coupled_energy()

@@ -34,7 +34,8 @@ class ContactForces:
 
     def __init__(self, law: ContactLaw, planes: list[Plane], n_grains: int, external: bool,
                  backend: str):
-        self.backend = BACKENDS[backend]
+        self.backend = backend
+        self._kernel_backend = BACKENDS[backend]
         self.planes = planes
         self.external = external
         rows = n_grains if external else 1
@@ -54,7 +55,7 @@ class ContactForces:
             raise TypeError(f"a contact law must derive from rockimpact.roles.ContactLaw, "
                             f"got {type(law).__name__}")
         self._law = law
-        self.kernels = self.backend.for_law(law)
+        self.kernels = self._kernel_backend.for_law(law)
         self.refresh(self.rotate)
 
     def refresh(self, rotate: bool) -> None:
@@ -78,7 +79,8 @@ class ContactForces:
     # ------------------------------------------------------------------ the phase
     def compute(self, dt: float, particles, contacts, block, walls: list[FacetWall]):
         """Grain-grain, block and facet contacts at the drifted positions (``dt`` = 0: forces
-        only, histories kept). Returns (friction, damping, wall work) of the step [J]."""
+        only, histories kept). Returns the step's friction and damping [J] and the work of
+        each facet wall on the grains [J]."""
         k, p, c = self.kernels, particles, contacts
         ef, ed = k.pair_forces(p.position, p.velocity, p.angular_velocity, p.radius, p.mass,
                                c.offsets, c.partners, c.shear, c.pair_force, c.active,
@@ -93,7 +95,7 @@ class ContactForces:
                                     self.block_load)
             ef += bf
             ed += bd
-        work = 0.0
+        works = []
         for wall, fc in zip(walls, c.facets):
             wall.vertex_force[...] = 0.0
             wf, wd, power = k.facet_forces(p.position, p.velocity, p.angular_velocity, p.radius,
@@ -103,8 +105,8 @@ class ContactForces:
                                            wall.vertex_force, self.rotate)
             ef += wf
             ed += wd
-            work += wall.book_work(power, dt)
-        return ef, ed, work
+            works.append(wall.book_work(power, dt))
+        return ef, ed, works
 
     def gather_kick(self, dt: float, particles, contacts, inv_mass, inv_inertia,
                     gravity) -> tuple[float, float, float]:

@@ -3,10 +3,13 @@ integrator, absorbing boundaries, the geostatic start, and the registry of backe
 
 from .absorbing import LysmerKuhlemeyer, MassProportionalDamping
 from .backends import (
-    FarFieldBackend, build_far_field, far_field_backend, far_field_backends, far_field_names,
-    register_far_field,
+    FarFieldBackend, far_field_backend, far_field_backends, far_field_names, register_far_field,
+    unregister_far_field,
 )
-from .geostatic import GeostaticState, SwitchToAbsorbing, start_geostatic, switch_to_absorbing
+from .geostatic import (
+    GeostaticState, SetDamping, StartGeostatic, SwitchToAbsorbing, start_geostatic,
+    switch_to_absorbing,
+)
 from .mesh import ABSORBING_FACES, FarFieldMesh, build_column_mesh, build_far_field_mesh
 from .operators import Discretisation, Elements, FlacZones, element_operator
 from .rigid import RigidFarField
@@ -14,7 +17,8 @@ from .solver import ElasticFD, ElasticFE
 
 __all__ = ["ABSORBING_FACES", "Discretisation", "ElasticFD", "ElasticFE", "Elements",
            "FarFieldBackend", "FarFieldMesh", "FlacZones", "GeostaticState", "LysmerKuhlemeyer",
-           "MassProportionalDamping", "RigidFarField", "SwitchToAbsorbing", "build_column_mesh",
-           "build_far_field", "build_far_field_mesh", "element_operator", "far_field_backend",
-           "far_field_backends", "far_field_names", "register_far_field", "start_geostatic",
-           "switch_to_absorbing"]
+           "MassProportionalDamping", "RigidFarField", "SetDamping", "StartGeostatic",
+           "SwitchToAbsorbing", "build_column_mesh", "build_far_field_mesh",
+           "element_operator", "far_field_backend", "far_field_backends", "far_field_names",
+           "register_far_field", "start_geostatic", "switch_to_absorbing",
+           "unregister_far_field"]

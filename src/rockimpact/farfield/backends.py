@@ -74,9 +74,9 @@ def far_field_backends() -> list[FarFieldBackend]:
     return list(_BACKENDS.values())
 
 
-def build_far_field(name: str, mesh, material, backend: str = "numba"):
-    """The far field ``name`` on ``mesh`` for ``material``, with ``backend`` kernels."""
-    return far_field_backend(name).build(mesh, material, backend=backend)
+def unregister_far_field(name: str) -> FarFieldBackend:
+    """Remove the backend ``name`` from the registry (and return it)."""
+    return _BACKENDS.pop(far_field_backend(name).name)
 
 
 def _fe(mesh, material, backend="numba", **options):

@@ -136,13 +136,49 @@ def edge_nodes(mesh) -> np.ndarray:
     return np.flatnonzero(counts >= 2)
 
 
-def switch_to_absorbing(far_field, reactions: np.ndarray, absorber) -> None:
-    """Stage iv: free the absorbing faces, apply the ``reactions`` [N] they carried as
-    constant forces, keep the face edges pinned, and install the ``absorber``'s dashpots
-    (in place of any settling damping)."""
+def switch_to_absorbing(far_field, reactions, absorber) -> None:
+    """Stage iv: free the absorbing faces, apply the ``reactions`` per dof [N] they carried
+    (or a :class:`GeostaticState`'s) as constant forces, keep the face edges pinned, and
+    install the ``absorber``'s dashpots (in place of any settling damping)."""
+    if isinstance(reactions, GeostaticState):
+        reactions = reactions.reactions
     freed = far_field.release(keep=far_field.dofs_of(edge_nodes(far_field.mesh)))
     far_field.add_static_load(np.where(freed, reactions, 0.0))
     far_field.set_damping(absorber)
+
+
+def _elastic(sim):
+    """The simulation's far field, which a staged operation needs to be an ElasticFE."""
+    from .solver import ElasticFE
+
+    if not isinstance(sim.farfield, ElasticFE):
+        raise TypeError(f"the staged start needs an ElasticFE far field (or a subclass), got "
+                        f"{type(sim.farfield).__name__}")
+    return sim.farfield
+
+
+class StartGeostatic(Operation):
+    """Stage iii on the simulation's far field: the K0 initial stress with the outer faces
+    fixed (:func:`start_geostatic`; the coupled grains load the interface themselves)."""
+
+    def __init__(self, k0: float, g: float = constants.GRAVITY, trigger=None):
+        check_positive("k0", k0, "-")
+        self.k0, self.g, self.trigger = float(k0), float(g), trigger
+        self.state: GeostaticState | None = None
+
+    def apply(self, sim) -> None:
+        self.state = start_geostatic(_elastic(sim), self.k0, self.g, interface_load=False)
+
+
+class SetDamping(Operation):
+    """Give the simulation's far field the dashpots of ``absorber`` (e.g. a settling
+    damping), in place of its present ones."""
+
+    def __init__(self, absorber, trigger=None):
+        self.absorber, self.trigger = absorber, trigger
+
+    def apply(self, sim) -> None:
+        _elastic(sim).set_damping(self.absorber)
 
 
 class SwitchToAbsorbing(Operation):
@@ -155,5 +191,5 @@ class SwitchToAbsorbing(Operation):
         self.absorber, self.trigger = absorber, trigger
 
     def apply(self, sim) -> None:
-        ff = sim.farfield
+        ff = _elastic(sim)
         switch_to_absorbing(ff, ff.reactions(), self.absorber)

@@ -23,6 +23,7 @@ import numpy as np
 import skfem
 
 from ..errors import ParameterError, check_positive
+from ..roles import InterfaceSurface
 
 ABSORBING_FACES = ("absorbing_xmin", "absorbing_xmax", "absorbing_ymin", "absorbing_ymax",
                    "absorbing_bottom")
@@ -111,6 +112,15 @@ class FarFieldMesh:
         flip = np.einsum("kd,kd->k", cross, normals) < 0
         tris[flip] = tris[flip][:, [0, 2, 1]]
         return nodes, tris
+
+    def interface_surface(self, boundary: str = "interface", displacement=None):
+        """The faces of ``boundary`` as an :class:`~rockimpact.roles.InterfaceSurface`, its
+        vertices moved by the nodal ``displacement`` (nn, 3) [m] if given."""
+        nodes, triangles = self.interface_triangles(boundary)
+        positions = self.mesh.p.T[nodes]
+        if displacement is not None:
+            positions = positions + displacement[nodes]
+        return InterfaceSurface(nodes, triangles, positions.copy())
 
     def save(self, path) -> Path:
         """Write the mesh with meshio (any format it knows, e.g. .vtu, .xdmf, .msh); the

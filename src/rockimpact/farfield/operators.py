@@ -255,7 +255,11 @@ def element_operator(mesh, material: ElasticMaterial,
                      discretisation: Discretisation | None = None) -> ElementOperator:
     """The element operator of a hex8 or tet4 scikit-fem mesh for ``material`` under
     ``discretisation`` (finite :class:`Elements` by default)."""
-    return (discretisation or Elements()).operator(mesh, material)
+    discretisation = discretisation or Elements()
+    if not isinstance(discretisation, Discretisation):
+        raise ParameterError(f"discretisation must be a Discretisation (Elements() or "
+                             f"FlacZones()), got {discretisation!r}")
+    return discretisation.operator(mesh, material)
 
 
 def _hex_quadrature(corners):

@@ -23,7 +23,7 @@ class RigidFarField(FarField):
     """
 
     def __init__(self, mesh: FarFieldMesh):
-        self.mesh = mesh
+        self._surface_mesh = mesh  # no fields live on it: ``mesh`` stays None (no output)
         self._rest = np.zeros((mesh.n_nodes, 3))
         self._rest.flags.writeable = False
 
@@ -31,8 +31,7 @@ class RigidFarField(FarField):
         return math.inf
 
     def interface(self, boundary: str = "interface") -> InterfaceSurface:
-        nodes, triangles = self.mesh.interface_triangles(boundary)
-        return InterfaceSurface(nodes, triangles, self.mesh.mesh.p.T[nodes].copy())
+        return self._surface_mesh.interface_surface(boundary)
 
     def node_velocity(self) -> np.ndarray:
         return self._rest

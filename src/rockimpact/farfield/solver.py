@@ -122,8 +122,10 @@ class ElasticFE(FarField):
 
     @property
     def static_load(self) -> np.ndarray:
-        """The constant nodal load per dof [N] (gravity, initial stress, reactions)."""
-        return self._f_static
+        """The constant nodal load per dof [N] (gravity, initial stress, reactions), read-only."""
+        view = self._f_static.view()
+        view.flags.writeable = False
+        return view
 
     def set_static_load(self, f: np.ndarray) -> None:
         """Replace the constant nodal load per dof (3 nn,) [N]."""
@@ -154,9 +156,7 @@ class ElasticFE(FarField):
 
     def interface(self, boundary: str = "interface") -> InterfaceSurface:
         """The faces of ``boundary`` as triangles facing the grains, where they are now."""
-        nodes, triangles = self.mesh.interface_triangles(boundary)
-        return InterfaceSurface(nodes, triangles,
-                                self.mesh.mesh.p.T[nodes] + self.node_displacement()[nodes])
+        return self.mesh.interface_surface(boundary, self.node_displacement())
 
     # ---------------------------------------------------------------- stepping
     def internal_force(self, u: np.ndarray | None = None) -> np.ndarray:

@@ -112,6 +112,38 @@ def time_step(dt_max, stiff, mass, inertia, d, p):
 
 
 @kernel
+def record(hist, row, t, c, dz_n, x_t, th, w_n, w_t, om, u_v, slip, torque, mass, ca, sa, r_k,
+           p):
+    """Write one history row (``H_*``): global kinematics, the soil's action in the
+    global frame and the macroelement's own variables."""
+    V, H, M = c[C_V], c[C_H], c[C_M]
+    hist[row, H_T] = t
+    hist[row, H_X] = x_t * ca + dz_n * sa
+    hist[row, H_Z] = -x_t * sa + dz_n * ca
+    hist[row, H_VX] = w_t * ca + w_n * sa
+    hist[row, H_VZ] = -w_t * sa + w_n * ca
+    hist[row, H_AX] = (-H * ca + V * sa) / mass
+    hist[row, H_AZ] = (H * sa + V * ca) / mass
+    hist[row, H_ROT] = th
+    hist[row, H_SPIN] = om
+    hist[row, H_FZ] = H * sa + V * ca
+    hist[row, H_FX] = -H * ca + V * sa
+    hist[row, H_TY] = torque
+    hist[row, H_XI] = c[C_XI]
+    hist[row, H_HN] = c[C_HN]
+    hist[row, H_MN] = c[C_MN]
+    hist[row, H_F] = c[C_F]
+    hist[row, H_V] = V
+    hist[row, H_H] = H
+    hist[row, H_M] = M
+    hist[row, H_UV] = u_v
+    hist[row, H_S] = slip
+    hist[row, H_LAM] = c[C_LAM]
+    hist[row, H_A] = footprint(u_v, r_k, p)
+    hist[row, H_SL] = c[C_SLIDING]
+
+
+@kernel
 def integrate(p, blk, lau, ctl, hist, summ):
     """One impact from first contact to separation, rest or the time limit (spec §4):
     velocity Verlet for the block, the implicit constitutive update for the soil. Fills
@@ -241,38 +273,6 @@ def integrate(p, blk, lau, ctl, hist, summ):
     summ[S_SLIDES] = c[C_SLIDES]
     if end == END_REST:
         summ[S_VX_END] = summ[S_VZ_END] = summ[S_VN_END] = summ[S_VT_END] = 0.0
-
-
-@kernel
-def record(hist, row, t, c, dz_n, x_t, th, w_n, w_t, om, u_v, slip, torque, mass, ca, sa, r_k,
-           p):
-    """Write one history row (``H_*``): global kinematics, the soil's action in the
-    global frame and the macroelement's own variables."""
-    V, H, M = c[C_V], c[C_H], c[C_M]
-    hist[row, H_T] = t
-    hist[row, H_X] = x_t * ca + dz_n * sa
-    hist[row, H_Z] = -x_t * sa + dz_n * ca
-    hist[row, H_VX] = w_t * ca + w_n * sa
-    hist[row, H_VZ] = -w_t * sa + w_n * ca
-    hist[row, H_AX] = (-H * ca + V * sa) / mass
-    hist[row, H_AZ] = (H * sa + V * ca) / mass
-    hist[row, H_ROT] = th
-    hist[row, H_SPIN] = om
-    hist[row, H_FZ] = H * sa + V * ca
-    hist[row, H_FX] = -H * ca + V * sa
-    hist[row, H_TY] = torque
-    hist[row, H_XI] = c[C_XI]
-    hist[row, H_HN] = c[C_HN]
-    hist[row, H_MN] = c[C_MN]
-    hist[row, H_F] = c[C_F]
-    hist[row, H_V] = V
-    hist[row, H_H] = H
-    hist[row, H_M] = M
-    hist[row, H_UV] = u_v
-    hist[row, H_S] = slip
-    hist[row, H_LAM] = c[C_LAM]
-    hist[row, H_A] = footprint(u_v, r_k, p)
-    hist[row, H_SL] = c[C_SLIDING]
 
 
 @parallel_kernel

@@ -270,8 +270,8 @@ class MacroBlock:
         sphere, m (A^2 + C^2) / 5 for an ellipse.
     """
 
-    radius: float = 0.45
-    mass: float = 850.0
+    radius: float = constants.BLOCK_RADIUS
+    mass: float = constants.BLOCK_MASS
     aspect_ratio: float = 1.0
     orientation: float = 0.0
     inertia: float | None = None

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import Callable
 
+from numba.core.dispatcher import Dispatcher
+
 from ...jit import specialise
 from . import forces
 from .facets import COPLANAR, closest_on_triangle
@@ -38,7 +40,8 @@ class ContactKernels:
             raise AttributeError(name)
         if name not in self._kernels:
             f = law_functions(self.law_class, ("force", "energy"))
-            self._kernels[name] = specialise(getattr(forces, name), self.law_class.__name__,
+            tag = f"{self.law_class.__module__}.{self.law_class.__qualname__}"
+            self._kernels[name] = specialise(getattr(forces, name), tag,
                                              parallel=FORCE_KERNELS[name],
                                              law_force=f["force"], law_energy=f["energy"])
         return self._kernels[name]
@@ -63,6 +66,11 @@ def for_law(law) -> ContactKernels:
     first called; Numba's cache keeps them between processes)."""
     cls = type(law)
     if cls not in _compiled:
-        law_functions(cls, ("force", "energy", "energy_reference"))
+        f = law_functions(cls, ("force", "energy", "energy_reference"))
+        for name in ("force", "energy"):
+            if not isinstance(f[name], Dispatcher):
+                raise TypeError(f"contact law {cls.__name__}: {name} must be a Numba function "
+                                "(numba.njit(inline='always')); its NumPy twin is "
+                                f"{name}_reference")
         _compiled[cls] = ContactKernels(cls, cls.energy_reference)
     return _compiled[cls]

@@ -4,14 +4,13 @@ gather, :func:`rockimpact.dem.kernels.forces.gather_kick`: one pass over the gra
 
 from __future__ import annotations
 
-import numba
 from numba import prange
 
 from ...flags import FIXED, NO_ROTATION
-from ...jit import DEM_OPTIONS as _opts
+from ...jit import kernel
 
 
-@numba.njit(parallel=True, **_opts)
+@kernel(parallel=True)  # the digest covers the flags read from flags.py
 def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos, dt):
     """First half of velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v.
 
@@ -41,7 +40,7 @@ def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos,
 
 
 
-@numba.njit(**_opts)
+@kernel()
 def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
     """Power delivered to the free grains by grains of prescribed motion (indices ``fixed``),
     -sum_f [(F_f - m_f g) . v_f + T_f . w_f] [W]: their contact force, not their weight."""

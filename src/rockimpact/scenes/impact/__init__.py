@@ -1,18 +1,18 @@
 """The coupled DEM-far-field impact of the source paper: the scene (``scene``), its five
-stages (``stages``), the run and its summary (``run``), the figures (``plots``)."""
+stages (``stages``), the run and its report (``runner``), the figures (``plots``)."""
 
-from .run import (
+from .runner import (
     COORDINATION_Z_OVER_R, PROBES_X_OVER_R, PROBES_Z_OVER_R, ImpactRun, bimpam_beside,
     probe_centres, probe_radius, run,
 )
 from .scene import SCALES, UNITS, ImpactScene, scene_dict
 from .stages import (
     SETTLING_RESTITUTION, Prepared, far_field, far_field_material, impact_operations, prepare,
-    stratum_impedance,
+    settling_operations, stratum_impedance,
 )
 
 __all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "PROBES_X_OVER_R",
            "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION", "UNITS",
            "bimpam_beside", "far_field", "far_field_material", "impact_operations",
            "prepare", "probe_centres", "probe_radius", "run", "scene_dict",
-           "stratum_impedance"]
+           "settling_operations", "stratum_impedance"]

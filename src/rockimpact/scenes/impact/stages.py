@@ -5,10 +5,11 @@ i.   the far-field region: a hexahedral mesh around and below the DEM box (b x b
      ``thickness`` L beyond it, elements of edge l, and the scene's far-field backend on it;
 ii.  the stratum, pluviated into the DEM box with mu0 while the far field is rigid (the
      pluviation's box walls), from the stratum cache; its density and K0 are measured;
-iii. the far field gets the K0 geostatic stress with its outer faces fixed and a
-     mass-proportional settling damping, and is coupled to the grains through the
-     wall-zone coupler; both relax together (contact dashpots of restitution 0.5) for
-     ``equilibrium_time``;
+iii. the far field is coupled to the grains through the wall-zone coupler;
+     :class:`~rockimpact.farfield.geostatic.StartGeostatic` gives it the K0 initial stress
+     with its outer faces fixed and :class:`~rockimpact.farfield.geostatic.SetDamping` a
+     mass-proportional settling damping; both relax together (contact dashpots of
+     restitution 0.5) for ``equilibrium_time``;
 iv.  :class:`~rockimpact.farfield.geostatic.SwitchToAbsorbing` (Lysmer-Kuhlemeyer dashpots
      on the outer faces, their edges pinned, the recorded reactions applied, the settling
      damping released), :class:`~rockimpact.operations.RaiseFriction` to mu and
@@ -34,9 +35,8 @@ from ...coupling.wallzone import WallZoneCoupler
 from ...dem.walls import box_planes
 from ...farfield.absorbing import LysmerKuhlemeyer, MassProportionalDamping
 from ...farfield.backends import far_field_backend
-from ...farfield.geostatic import SwitchToAbsorbing, start_geostatic
+from ...farfield.geostatic import SetDamping, StartGeostatic, SwitchToAbsorbing
 from ...farfield.mesh import build_far_field_mesh
-from ...farfield.solver import ElasticFE
 from ...materials import ElasticMaterial
 from ...operations import LaunchBlock, RaiseFriction, SetRestitution
 from ...roles import Operation
@@ -50,13 +50,11 @@ SETTLING_RESTITUTION = 0.5
 
 @dataclass
 class Prepared:
-    """What the stages built: the simulation with its block just launched, the launch, the
-    far field's material and whether it took the staged (geostatic) start, and the stages'
-    reports."""
+    """What the stages built: the simulation with its block just launched, the far field's
+    material and whether it took the staged (geostatic) start, and the stages' reports."""
 
     sim: Simulation
     scene: ImpactScene
-    launch: LaunchBlock
     material: ElasticMaterial
     staged: bool
     stratum: dict
@@ -64,7 +62,7 @@ class Prepared:
     stages: dict
 
 
-def stratum_impedance(scene: ImpactScene, packing, report: dict) -> dict:
+def stratum_impedance(scene: ImpactScene, packing, report: dict, backend: str = "numba") -> dict:
     """The stratum's P-wave speed under the impact's law (a floor pulse timed between two
     slabs at 25 % and 70 % of its depth) and its bulk density, cached with the packing
     [m/s, kg/m3]."""
@@ -76,7 +74,7 @@ def stratum_impedance(scene: ImpactScene, packing, report: dict) -> dict:
         w = p_wave_speed(packing.copy(), scene.law,
                          box_planes((0, 0, 0), (scene.dem_width, scene.dem_width, 10 * depth)),
                          heights=(0.25 * depth, 0.7 * depth), slab=max(0.1, 1.2 * scene.d50),
-                         settle=0.0)
+                         settle=0.0, backend=backend)
         return {"speed": w.speed}
 
     parameters = {"packing": scene.pluviation().parameters(), "law": str(scene.law)}
@@ -93,22 +91,23 @@ def far_field_material(scene: ImpactScene, impedance: dict) -> ElasticMaterial:
 
 
 def far_field(scene: ImpactScene, material: ElasticMaterial, backend: str):
-    """Stages i and iii of the far field: the mesh, the scene's backend on it (with the
-    ``backend`` kernels) and, for a backend with the staged start, the K0 stress with the
-    outer faces fixed and a settling damping of about half the critical at the fundamental
-    mode (a quarter wave through the far field's depth). Returns (far field, staged)."""
+    """Stage i: the mesh and the scene's far-field backend on it, with the ``backend``
+    kernels. Returns (far field, whether it takes the staged start)."""
     mesh = build_far_field_mesh(scene.dem_width, scene.dem_depth, scene.element_size,
                                 thickness=scene.thickness)
     entry = far_field_backend(scene.farfield)
-    ff = entry.build(mesh, material, backend=backend)
-    if entry.geostatic and not isinstance(ff, ElasticFE):
-        raise TypeError(f"far-field backend {entry.name!r} asks for the staged start, which "
-                        f"takes an ElasticFE; it built a {type(ff).__name__}")
-    if entry.geostatic:
-        start_geostatic(ff, scene.k0, interface_load=False)  # the grains load the interface
-        omega = 2.0 * math.pi * material.p_wave_speed / (4.0 * (scene.dem_depth + scene.thickness))
-        ff.set_damping(MassProportionalDamping(omega))
-    return ff, entry.geostatic
+    return entry.build(mesh, material, backend=backend), entry.geostatic
+
+
+def settling_operations(scene: ImpactScene, material: ElasticMaterial,
+                        staged: bool) -> list[Operation]:
+    """Stage iii's start: the K0 stress with the outer faces fixed (the coupled grains load
+    the interface themselves) and a settling damping of about half the critical at the
+    fundamental mode (a quarter wave through the far field's depth)."""
+    if not staged:
+        return []
+    omega = 2.0 * math.pi * material.p_wave_speed / (4.0 * (scene.dem_depth + scene.thickness))
+    return [StartGeostatic(scene.k0), SetDamping(MassProportionalDamping(omega))]
 
 
 def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
@@ -129,7 +128,7 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
     # ii. the stratum (cached), in the box's coordinates, then moved under z = 0
     packing, report, cached = cached_packing(scene.pluviation(), scene.seed, progress=progress)
     stages["stratum_seconds"], stages["stratum_cached"] = _time.perf_counter() - start, cached
-    impedance = stratum_impedance(scene, packing, report)
+    impedance = stratum_impedance(scene, packing, report, backend)
     b, depth = scene.dem_width, scene.dem_depth
     packing.position -= np.array([0.5 * b, 0.5 * b, depth])
     t0 = _time.perf_counter()
@@ -140,6 +139,7 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
                                  restitution=SETTLING_RESTITUTION)
     sim = Simulation(packing, settling, coupler=WallZoneCoupler(ff, subcycle=scene.subcycle),
                      safety=scene.safety, backend=backend, max_initial_overlap=0.05)
+    sim.apply(*settling_operations(scene, material, staged))
     if scene.equilibrium_time > 0:
         sim.run(until=At(seconds=sim.time + scene.equilibrium_time), progress=progress)
     stages["equilibrium_seconds"] = _time.perf_counter() - t0
@@ -148,8 +148,7 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
         0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
     stages["equilibrium_far_field_kinetic"] = ff.energy().kinetic
     # iv and v
-    operations = impact_operations(scene, staged)
-    sim.apply(*operations)
+    sim.apply(*impact_operations(scene, staged))
     stratum = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
                                       "d10", "d50", "d60", "seed")}
-    return Prepared(sim, scene, operations[-1], material, staged, stratum, impedance, stages)
+    return Prepared(sim, scene, material, staged, stratum, impedance, stages)

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ... import constants
 from ...dem.block import rebounded
 from ...measure.recorders import BlockRecorder, CoupledEnergyRecorder, ProbeRecorder
 from ...summary import ImpactSummary
@@ -95,23 +94,23 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
         block.table, position0, v0, sim.block.velocity,
         (last["total"] - e_start) / e_in if last else 0.0, sim.dt, sim.block.mass,
         sim.block.radius)
-    report = run_report(prepared, summary, last)
+    peak_az = float(np.max(block.table["az"])) if len(block.table) else 0.0
+    report = run_report(prepared, peak_az, last)
     report.update({"seconds": _time.perf_counter() - t0, "interrupted": interrupted,
                    "steps": sim.step - step0, "impact_time": sim.time - t_start})
     return ImpactRun(prepared, tables, summary, report, interrupted)
 
 
-def run_report(prepared: Prepared, summary: ImpactSummary, last_energy: dict) -> dict:
-    """The run's facts beside its summary: Labiouse's plate-load modulus of the peak, the
-    energy split at the end [J], the size and step, the far field and the impedances, the
-    stratum and the stages."""
+def run_report(prepared: Prepared, peak_az: float, last_energy: dict) -> dict:
+    """The run's facts beside its summary: Labiouse's plate-load modulus of the peak
+    deceleration ``peak_az`` [m/s2], the energy split at the end [J], the size and step,
+    the far field and the impedances, the stratum and the stages."""
     from ...macro.sweep import labiouse_modulus
 
     sim, scene = prepared.sim, prepared.scene
     b = sim.block
     out = {
-        "labiouse_me": labiouse_modulus(b.mass * summary.a_z_peak_g * constants.GRAVITY,
-                                        scene.height, b.mass, b.radius),
+        "labiouse_me": labiouse_modulus(b.mass * peak_az, scene.height, b.mass, b.radius),
         "energy": {k: v for k, v in last_energy.items() if k != "t"},
         "n_grains": len(sim.particles), "dt": sim.dt,
         "farfield": scene.farfield, "impedance_choice": scene.impedance,
