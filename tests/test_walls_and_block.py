@@ -84,3 +84,20 @@ def test_block_on_a_bed_same_on_both_backends():
     assert out[0][1][2] > -3.9  # the grains slowed it (free fall: -4.08 m/s)
     assert out[0][2].friction > 0.1
     assert out[0][2].friction == pytest.approx(out[1][2].friction, rel=1e-6)
+
+
+def test_assigning_gravity_and_planes_takes_effect():
+    """A grain at rest on a floor: with the floor removed it falls freely, at the gravity
+    assigned then (v = g t, from the step after the change: its first half-kick still has
+    the last step's force)."""
+    grain = ParticleState.spheres([[0.0, 0.0, 0.05]], 0.05, 2690.0)
+    sim = Simulation(grain, LinearCoulomb(kn=1e6), planes=[Plane((0, 0, 0), (0, 0, 1))],
+                     gravity=(0.0, 0.0, -9.81), dt=1e-4)
+    sim.run(until=At(step=200))
+    assert abs(sim.particles.velocity[0, 2]) < 0.05  # held by the floor
+    sim.planes = []
+    sim.gravity = (0.0, 0.0, -2.0)
+    sim.run(until=At(step=sim.step + 1))
+    v0, t0 = sim.particles.velocity[0, 2], sim.time
+    sim.run(until=At(step=sim.step + 100))
+    assert sim.particles.velocity[0, 2] - v0 == pytest.approx(-2.0 * (sim.time - t0), rel=1e-9)
