@@ -32,7 +32,7 @@ def test_time_step_above_the_critical_one_is_refused():
     p = ParticleState.spheres([[0, 0, 0], [0.2, 0, 0]], 0.045, 2690.0)
     law = LinearCoulomb(kn=8.1e6)
     crit = law.critical_time_step(0.045, p.mass[0])
-    with pytest.raises(TimeStepError, match=r"dt = .* s exceeds the critical time step"):
+    with pytest.raises(TimeStepError, match=r"dt = .* s, which exceeds the critical time step"):
         Simulation(p, law, dt=1.01 * crit)
     assert Simulation(p, law, dt=0.99 * crit).dt == pytest.approx(0.99 * crit)
 

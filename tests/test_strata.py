@@ -1,6 +1,7 @@
 """Strata: grain-size distributions, measurement spheres, pluviation, density control."""
 
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -118,6 +119,23 @@ def test_pluviation_is_deterministic_for_a_seed(small_packing):
     assert report2.void_ratio == report.void_ratio
 
 
+def test_a_pluviation_is_reproduced_bit_for_bit_whatever_the_thread_count(small_packing):
+    """The same seed on the same machine gives the same packing, to the last bit, on one
+    thread as on all: no parallel reduction feeds back into the motion (docs: strata,
+    Reproducibility)."""
+    import numba
+
+    plu, (packing, report) = small_packing
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        again, report1 = plu.generate(seed=4)
+    finally:
+        numba.set_num_threads(threads)
+    assert np.array_equal(again.position, packing.position)
+    assert report1.void_ratio == report.void_ratio and report1.steps == report.steps
+
+
 def test_pluviation_refuses_bad_input_and_says_when_it_does_not_settle():
     from rockimpact.generate.pluviation import Pluviation, SettlingError
 
@@ -153,6 +171,51 @@ def test_cached_packing_is_identical_to_the_fresh_one(small_packing, tmp_path, m
     files = list(tmp_path.glob("*.h5"))
     _, params, _, seed = load_packing(files[0])
     assert params == plu.parameters() and seed == 4
+
+
+def test_an_unreadable_cache_file_is_named_set_aside_and_recomputed(small_packing, tmp_path,
+                                                                     monkeypatch):
+    """A packing file cut short or empty (a crash, a full disk) is named in a warning, kept
+    beside as <name>.unreadable, and the packing is generated again; likewise a JSON entry."""
+    from rockimpact.io.packings import (UnreadableCacheWarning, cache_folder, cache_key,
+                                        cached_json, cached_packing)
+
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
+    plu, (packing, report) = small_packing
+
+    class Known:
+        def parameters(self):
+            return plu.parameters()
+
+        def generate(self, seed, progress=False):
+            return packing, report
+
+    path = cache_folder() / f"{cache_key(plu.parameters(), 4)}.h5"
+    for broken in (b"", b"\x89HDF\r\n\x1a\n cut short"):
+        path.write_bytes(broken)
+        with pytest.warns(UnreadableCacheWarning, match=re.escape(str(path))):
+            again, _, cached = cached_packing(Known(), seed=4)
+        assert not cached and np.array_equal(again.position, packing.position)
+        assert path.with_name(path.name + ".unreadable").read_bytes() == broken
+        assert cached_packing(Known(), seed=4)[2]  # the new file is read back
+    json_path = cache_folder() / f"wave-{cache_key({'a': 1}, 4)}.json"
+    json_path.write_text('{"speed": 19')
+    with pytest.warns(UnreadableCacheWarning, match="wave-"):
+        assert cached_json("wave", {"a": 1}, 4, lambda: {"speed": 190.0}) == {"speed": 190.0}
+
+
+def test_the_cache_key_holds_the_generator_version(small_packing):
+    """A pluviation of another algorithm version is another stratum."""
+    from rockimpact.io.packings import cache_key
+
+    plu, _ = small_packing
+    assert plu.parameters()["algorithm"] == type(plu).ALGORITHM
+
+    class Next(type(plu)):
+        ALGORITHM = type(plu).ALGORITHM + 1
+
+    newer = Next(**{f: getattr(plu, f) for f in plu.__dataclass_fields__})
+    assert cache_key(newer.parameters(), 4) != cache_key(plu.parameters(), 4)
 
 
 def test_stratum_command_prints_the_report_and_uses_the_cache(small_packing, tmp_path, monkeypatch, capsys):

@@ -27,11 +27,15 @@ def _demo(args) -> int:
     from .io import write_results
     from .scenes import drop
 
+    from .io import output_folder
+    from .scenes.impact.scene import check_theta0_degrees
+
+    check_theta0_degrees("--theta", args.theta)
     scene = drop.DropScene(height=args.height, theta=math.radians(args.theta),
                            max_time=args.max_time)
+    out = output_folder(args.out, ("demo.h5", "demo_block.png"), args.overwrite)
     result = drop.run(scene, progress=not args.quiet)
     s = result.summary
-    out = Path(args.out)
     h5 = write_results(out / "demo.h5", {"block": result.block, "energy": result.energy},
                        drop.scene_dict(scene), seed=0, summary=_flat(
                            {**s.as_dict(), **result.report}))
@@ -61,25 +65,36 @@ IMPACT_REPORT = ("n_grains", "steps", "impact_time", "seconds", "farfield", "imp
                  "stratum_p_wave_speed", "interrupted", "labiouse_me")
 
 
+#: What an impact run writes into its folder.
+IMPACT_FILES = ("scene.toml", "impact.h5", "impact_block.png", "impact_energy.png",
+                "impact_probes.png", "paraview")
+
+
 def _impact(args) -> int:
-    from .io import write_results
+    from .io import output_folder, write_results
     from .scenes import impact as im
     from .scenes.impact.plots import plot_block, plot_energy, plot_probes
+    from .scenes.impact.scene import check_theta0_degrees
     from .summary import ImpactSummary
 
     overrides = {k: v for k, v in (("height", args.height), ("farfield", args.farfield))
                  if v is not None}
     if args.theta is not None:
+        check_theta0_degrees("--theta", args.theta)
         overrides["theta0"] = math.radians(args.theta)
     # the command line wins over the file; every check before any work
     if args.scene:
         scene = im.ImpactScene.from_toml(args.scene, args.scale, **overrides)
     else:
         scene = im.ImpactScene.from_dict({}, args.scale, **overrides)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out, IMPACT_FILES, args.overwrite)
     (out / "scene.toml").write_text(scene.to_toml())
-    prepared = im.prepare(scene, progress=not args.quiet)
+    try:
+        prepared = im.prepare(scene, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"rockimpact impact: interrupted while preparing the stratum and stage iii; "
+              f"only {out / 'scene.toml'} was written", file=sys.stderr)
+        return 130
     if args.paraview:
         from .io.paraview import FarFieldWriter, GrainWriter
         from .triggers import Every
@@ -96,7 +111,8 @@ def _impact(args) -> int:
                        im.scene_dict(scene), seed=scene.seed,
                        summary=_flat({**s.as_dict(), **r}))
     title = (f"H = {scene.height:g} m, theta0 = {math.degrees(scene.theta0):g} deg, "
-             f"far field {scene.farfield} ({r['n_grains']} grains)")
+             f"far field {scene.farfield} ({r['n_grains']} grains)"
+             + (", interrupted" if result.interrupted else ""))
     figures = [plot_block(result.tables["block"], bimpam.table, out / "impact_block.png", title),
                plot_energy(result.tables["energy"], s.e_kin_in, out / "impact_energy.png")]
     if len(result.tables["probes"]):
@@ -114,6 +130,8 @@ def _impact(args) -> int:
               f"theta0 = {math.degrees(scene.theta0):g} deg; {r['n_grains']} grains, far field "
               f"{scene.farfield}, {r['steps']} steps ({r['impact_time'] * 1e3:.1f} ms of impact) "
               f"in {r['seconds']:.1f} s")
+        if result.interrupted:
+            print("INTERRUPTED: the values below are those of the impact up to the stop")
         print(f"{'':22}{'DEM-FE':>10}{'BIMPAM':>10}")
         for k in ImpactSummary.SHOWN:
             dem, mac = getattr(s, k), getattr(b, k)
@@ -144,9 +162,15 @@ def _stratum(args) -> int:
 
     import time
 
+    from .errors import check_nonnegative
+
     start = time.perf_counter()
     if args.dr is not None and args.mu0 is not None:
         raise ParameterError("give either --mu0 or --dr, not both")
+    if args.mu0 is not None:
+        check_nonnegative("--mu0", args.mu0, "-")
+    if args.seed < 0:
+        raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed} [-]")
     plu = Pluviation(PSD(args.d50, args.cu), tuple(args.size), friction=args.mu0 or 0.0,
                      fall_height=args.fall_height)
     bounds = None
@@ -169,6 +193,29 @@ def _stratum(args) -> int:
     return 0
 
 
+def _number(name: str, text: str) -> float:
+    """``text`` as a number, or a ParameterError that names the flag."""
+    from .errors import ParameterError
+
+    try:
+        return float(text)
+    except ValueError:
+        raise ParameterError(f"{name} must be a number, got {text!r}") from None
+
+
+def _typed(name: str, text: str, kind: type):
+    """``text`` as the option's ``kind`` (a whole number, a number or a word), or a
+    ParameterError that names the flag."""
+    from .errors import ParameterError
+
+    if kind is int:
+        try:
+            return int(text)
+        except ValueError:
+            raise ParameterError(f"{name} must be a whole number, got {text!r}") from None
+    return _number(name, text) if kind is float else kind(text)
+
+
 def _bimpam_model(args):
     from .errors import ParameterError
     from .macro import BIMPAM, BIMPAMOptions, BIMPAMParameters, MacroBlock
@@ -187,11 +234,12 @@ def _bimpam_model(args):
     unknown = set(values) - set(table)
     if unknown:
         raise ParameterError(f"unknown BIMPAM parameter(s) {sorted(unknown)}; known: {sorted(table)}")
-    params = BIMPAMParameters.from_table(**{**table, **{k: float(v) for k, v in values.items()}})
+    params = BIMPAMParameters.from_table(**{**table, **{k: _number(f"--set {k}", v)
+                                                        for k, v in values.items()}})
     opts = pairs(args.option, "--option")
     defaults = BIMPAMOptions()
-    typed = {k: (type(getattr(defaults, k))(v) if hasattr(defaults, k) else v)
-             for k, v in opts.items()}
+    typed = {k: (_typed(f"--option {k}", v, type(getattr(defaults, k)))
+                 if hasattr(defaults, k) else v) for k, v in opts.items()}
     unknown = set(typed) - set(vars(defaults))
     if unknown:
         raise ParameterError(f"unknown BIMPAM option(s) {sorted(unknown)}")
@@ -243,6 +291,14 @@ def _bimpam_sweep(args) -> int:
 
     from .macro import sweep
 
+    from .errors import ParameterError
+
+    for h in args.heights:
+        if not (math.isfinite(h) and h > 0):
+            raise ParameterError(f"--heights must be positive fall heights, got {h:g} [m]")
+    for t in args.thetas:
+        if not 0.0 <= t < 90.0:
+            raise ParameterError(f"--thetas must lie in [0, 90) deg, got {t:g} [deg]")
     model = _bimpam_model(args)
     start = time.perf_counter()
     rows = sweep.run(model, args.heights, [math.radians(t) for t in args.thetas])
@@ -269,7 +325,10 @@ def _bench(args) -> int:
 
 
 def main(argv=None) -> int:
+    from . import __version__
+
     ap = argparse.ArgumentParser(prog="rockimpact", description="Rock blocks hitting granular strata")
+    ap.add_argument("--version", action="version", version=f"rockimpact {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="drop the paper's block into the shipped settled bed")
     d.add_argument("--out", default="results/demo", help="output folder")
@@ -278,6 +337,8 @@ def main(argv=None) -> int:
     d.add_argument("--max-time", type=float, default=0.15, help="longest impact [s]")
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.add_argument("--overwrite", action="store_true", help="replace an earlier run's results "
+                   "in --out (refused otherwise)")
     d.set_defaults(func=_demo)
     st = sub.add_parser("stratum", help="pluviate a granular stratum (cached by parameters)")
     st.add_argument("--size", type=float, nargs=3, required=True, metavar=("LX", "LY", "LZ"),
@@ -349,6 +410,8 @@ def main(argv=None) -> int:
     im.add_argument("--json", action="store_true", help="print the summary as JSON")
     im.add_argument("--quiet", action="store_true", help="no progress bar")
     im.add_argument("--out", default="results/impact", help="output folder")
+    im.add_argument("--overwrite", action="store_true", help="replace an earlier run's results "
+                    "in --out (refused otherwise)")
     im.set_defaults(func=_impact)
     b = sub.add_parser("bench", help="run a benchmark of benchmarks/")
     b.add_argument("which", choices=["throughput", "stability"])

@@ -30,13 +30,16 @@ def time_step(dt: float | None, safety: float, critical: float, reason: str,
               allow_supercritical: bool) -> float:
     """``dt`` [s], or ``safety`` x the ``critical`` step; a step above the critical one is
     refused unless ``allow_supercritical`` (stability studies)."""
-    if dt is None:
+    given = dt is not None
+    if not given:
         check_positive("safety", safety, "-")
         dt = safety * critical
     check_positive("dt", dt, "s")
     if dt > critical and not allow_supercritical:
-        raise TimeStepError(f"dt = {dt:.4g} s exceeds the critical time step {critical:.4g} s "
-                            f"({reason}); use dt <= {critical:.4g} s")
+        asked = "" if given else f"safety = {safety:g} [-] gives "
+        fix = f"dt <= {critical:.4g} s" if given else "safety <= 1"
+        raise TimeStepError(f"{asked}dt = {dt:.4g} s, which exceeds the critical time step "
+                            f"{critical:.4g} s ({reason}); use {fix}")
     return float(dt)
 
 

@@ -191,9 +191,16 @@ class Pluviation(Generator):
         check_nonnegative("lock_level", self.lock_level, "-")
         check_nonnegative("lock_friction", self.lock_friction, "-")
 
+    #: The version of the algorithm: a change of the code that changes the packings it makes
+    #: (the hopper's lattice, the release, the friction lock) raises it, so that the cache
+    #: never serves a packing of another algorithm (2: the HCP hopper and the lock).
+    ALGORITHM = 2
+
     def parameters(self) -> dict:
-        """Everything that defines the packing (the cache key with the seed)."""
+        """Everything that defines the packing (the cache key with the seed), the algorithm's
+        version among it."""
         out = asdict(self)
+        out["algorithm"] = self.ALGORITHM
         out["psd"] = {"d50": self.psd.d50, "cu": self.psd.cu}
         out["size"] = [float(v) for v in self.size]
         return out

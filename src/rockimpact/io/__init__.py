@@ -1,5 +1,5 @@
-"""Input and output: results (HDF5); scene files and ParaView output come with later issues."""
+"""Input and output: results (HDF5), saved and cached packings, ParaView output."""
 
-from .results import read_results, write_results
+from .results import output_folder, read_results, write_results
 
-__all__ = ["read_results", "write_results"]
+__all__ = ["output_folder", "read_results", "write_results"]

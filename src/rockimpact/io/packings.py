@@ -3,7 +3,10 @@ HDF5; and a cache keyed by those parameters so that the second request for the s
 loads in seconds.
 
 The cache folder is ``$ROCKIMPACT_CACHE`` or ``~/.cache/rockimpact/strata``; a packing's file
-name is the SHA-256 of its parameters, seed and rockimpact's version (JSON, sorted keys).
+name is the SHA-256 of its parameters (the generator's algorithm version among them), seed
+and rockimpact's version (JSON, sorted keys). A cache file that cannot be read (cut short,
+empty, not HDF5) is named in a warning, set aside as ``<name>.unreadable`` and computed
+again.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 from pathlib import Path
 
 import h5py
@@ -67,6 +71,18 @@ def cache_key(parameters: dict, seed: int) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
+class UnreadableCacheWarning(RuntimeWarning):
+    """A cache file could not be read; it was set aside and its content computed again."""
+
+
+def _set_aside(path: Path, error: Exception) -> None:
+    aside = path.with_name(path.name + ".unreadable")
+    path.replace(aside)
+    warnings.warn(f"the cache file {path} cannot be read ({type(error).__name__}: {error}); "
+                  f"it is set aside as {aside.name} and computed again",
+                  UnreadableCacheWarning, stacklevel=3)
+
+
 def cached_packing(generator, seed: int, progress: bool = False):
     """The packing of ``generator.generate(seed)``, from the cache when it is there.
 
@@ -74,8 +90,11 @@ def cached_packing(generator, seed: int, progress: bool = False):
     parameters = generator.parameters()
     path = cache_folder() / f"{cache_key(parameters, seed)}.h5"
     if path.exists():
-        packing, _, report, _ = load_packing(path)
-        return packing, report, True
+        try:
+            packing, _, report, _ = load_packing(path)
+            return packing, report, True
+        except (OSError, KeyError, ValueError) as error:  # cut short, empty, not HDF5
+            _set_aside(path, error)
     packing, report = generator.generate(seed, progress=progress)
     save_packing(path, packing, parameters, report.as_dict(), seed)
     return packing, report.as_dict(), False
@@ -87,7 +106,10 @@ def cached_json(kind: str, parameters: dict, seed: int, compute) -> dict:
     stratum's density bounds and wave speed)."""
     path = cache_folder() / f"{kind}-{cache_key(parameters, seed)}.json"
     if path.exists():
-        return json.loads(path.read_text())
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError) as error:
+            _set_aside(path, error)
     data = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".part")

@@ -27,6 +27,30 @@ def _versions() -> dict:
             "scipy_version": scipy.__version__, "numba_version": numba.__version__}
 
 
+def output_folder(path, results: tuple[str, ...], overwrite: bool = False,
+                  option: str = "--out") -> Path:
+    """The folder ``path`` made ready for a run, before any work: it must be a folder (or
+    not exist yet), writable, and not hold the ``results`` of an earlier run unless
+    ``overwrite``. Errors name the ``option`` the user gave the folder with."""
+    from ..errors import ParameterError
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ParameterError(f"{option} {path} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".rockimpact-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise ParameterError(f"{option} {path} cannot be written: {e.strerror or e}") from None
+    earlier = sorted(name for name in results if (path / name).exists())
+    if earlier and not overwrite:
+        raise ParameterError(f"{option} {path} already holds {', '.join(earlier)} of an earlier "
+                             "run; give another folder, or --overwrite to replace them")
+    return path
+
+
 def write_results(path, tables: dict, scene: dict, seed: int | None = None,
                   summary: dict | None = None) -> Path:
     """Write ``tables`` ({name: Table}) with the ``scene`` (a JSON-able dict), ``seed`` and

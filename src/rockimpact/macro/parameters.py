@@ -19,6 +19,10 @@ from . import constitutive as K
 G = constants.GRAVITY  # [m/s2]
 
 
+#: The units of Table 4 where they differ from SI radians: what ``from_table`` reads.
+TABLE_UNITS = {"gamma": "kN/m3", "phi": "deg", "delta": "deg", "Dr0": "%"}
+
+
 @dataclass(frozen=True)
 class BIMPAMParameters:
     """The 18 parameters of BIMPAM, defaults from the seed paper's Table 4.
@@ -95,10 +99,18 @@ class BIMPAMParameters:
         """Parameters given in Table 4's units: gamma [kN/m3], phi and delta [deg], Dr0 [%];
         the others as in the class."""
         scale = {"gamma": 1e3, "phi": math.pi / 180, "delta": math.pi / 180, "Dr0": 0.01}
-        return cls(**{k: v * scale.get(k, 1.0) for k, v in values.items()})
+        try:
+            return cls(**{k: v * scale.get(k, 1.0) for k, v in values.items()})
+        except ParameterError as e:  # say it again in the units the values were given in
+            name = str(e).split()[0]
+            if name in scale and name in values:
+                raise ParameterError(f"{e}; as given in Table 4's units: {name} = "
+                                     f"{values[name]:g} [{TABLE_UNITS[name]}]") from None
+            raise
 
     def as_table(self) -> dict:
-        """The parameters in Table 4's units (inverse of :meth:`from_table`)."""
+        """The parameters in Table 4's units (inverse of :meth:`from_table`, units in
+        :data:`TABLE_UNITS` where they differ from the class's)."""
         scale = {"gamma": 1e-3, "phi": 180 / math.pi, "delta": 180 / math.pi, "Dr0": 100.0}
         return {k: v * scale.get(k, 1.0) for k, v in asdict(self).items()}
 

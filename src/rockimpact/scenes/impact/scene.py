@@ -126,7 +126,13 @@ class ImpactScene:
             check_nonnegative(name, getattr(self, name), UNITS[name])
         for name in POSITIVE:
             check_positive(name, getattr(self, name), UNITS[name])
-        check_range("theta0", self.theta0, 0.0, 0.5 * math.pi, "rad")
+        if not 0.0 <= self.theta0 < 0.5 * math.pi:
+            raise ParameterError(f"theta0 must lie in [0, pi/2) [rad] (here, in Python, radians; "
+                                 f"scene files and --theta take degrees), got {self.theta0:g} "
+                                 "[rad]")
+        if not 0.0 < self.safety <= 1.0:
+            raise ParameterError(f"safety must lie in (0, 1] (a fraction of the critical time "
+                                 f"step), got {self.safety:g} [-]")
         self._check_components()
         far_field_backend(self.farfield)  # a registered backend, or an error that lists them
         if self.impedance not in ("paper", "matched"):
@@ -156,11 +162,17 @@ class ImpactScene:
         """Read a scene file: keys as the attributes, ``theta0`` in degrees; an unknown key
         is refused by name, before any work. ``scale`` and ``overrides`` (SI, radians) win
         over the file."""
-        with open(path, "rb") as f:
-            try:
+        try:
+            with open(path, "rb") as f:
                 data = tomllib.load(f)
-            except tomllib.TOMLDecodeError as e:
-                raise ParameterError(f"scene file {path} is not valid TOML: {e}") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ParameterError(f"scene file {path} is not valid TOML: {e}") from None
+        except IsADirectoryError:
+            raise ParameterError(f"scene file {path} is a folder, not a TOML file") from None
+        except FileNotFoundError:
+            raise ParameterError(f"scene file {path} does not exist") from None
+        except OSError as e:
+            raise ParameterError(f"scene file {path} cannot be read: {e.strerror or e}") from None
         return cls.from_dict(data, scale, **overrides)
 
     @classmethod
@@ -178,7 +190,9 @@ class ImpactScene:
         values.update({k: v for k, v in data.items() if k != "scale"})
         values.update(overrides)
         if "theta0" in data and "theta0" not in overrides:
-            values["theta0"] = math.radians(_checked_kind("theta0", data["theta0"], float, "deg"))
+            degrees = _checked_kind("theta0", data["theta0"], float, "deg")
+            check_theta0_degrees("theta0", degrees)
+            values["theta0"] = math.radians(degrees)
         return cls(**values)
 
     def to_toml(self) -> str:
@@ -223,6 +237,12 @@ NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_ti
 POSITIVE = ("height", "block_radius", "block_mass", "dem_width", "dem_depth", "d50",
             "grain_density", "kn_over_d", "kt_ratio", "thickness", "element_size", "young",
             "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every")
+
+
+def check_theta0_degrees(name: str, degrees: float) -> None:
+    """The inclination in degrees, as the user typed it: in [0, 90)."""
+    if not 0.0 <= degrees < 90.0:
+        raise ParameterError(f"{name} must lie in [0, 90) [deg], got {degrees:g} [deg]")
 
 
 def _checked_kind(name: str, value, kind: type, unit: str):

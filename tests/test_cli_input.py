@@ -1,0 +1,58 @@
+"""Bad input on the command line: each refused before any work, with a message that names
+the flag or key, its value and its unit, no traceback, and nothing of an earlier run lost."""
+
+import pytest
+
+from rockimpact.cli import main
+
+BAD = [  # (arguments, what the message says); {tmp} is a fresh folder, {file} a file in it
+    (["impact", "{tmp}/nothere.toml"], "scene file {tmp}/nothere.toml does not exist"),
+    (["impact", "{tmp}"], "scene file {tmp} is a folder, not a TOML file"),
+    (["impact", "--scale", "demo", "--out", "{file}"], "--out {file} is a file, not a folder"),
+    (["impact", "--theta", "-10"], "--theta must lie in [0, 90) [deg], got -10 [deg]"),
+    (["impact", "{tmp}/steep.toml"], "theta0 must lie in [0, 90) [deg], got 90 [deg]"),
+    (["impact", "{tmp}/fast.toml", "--out", "{tmp}/run"],
+     "safety must lie in (0, 1] (a fraction of the critical time step), got 5 [-]"),
+    (["demo", "--theta", "95", "--out", "{tmp}/demo"], "--theta must lie in [0, 90) [deg], got 95"),
+    (["bimpam", "--set", "phi=abc"], "--set phi must be a number, got 'abc'"),
+    (["bimpam", "--set", "phi=95"], "as given in Table 4's units: phi = 95 [deg]"),
+    (["bimpam", "--option", "tip_rounding=abc"], "--option tip_rounding must be a number"),
+    (["bimpam", "--theta", "90"], "--theta must lie in [0, 90) deg, got 90 [deg]"),
+    (["bimpam", "sweep", "--heights", "-1", "4.9", "--out", "{tmp}/sweep"],
+     "--heights must be positive fall heights, got -1 [m]"),
+    (["stratum", "--size", "1", "1", "1", "--seed", "-1"], "--seed must be a whole number >= 0, got -1"),
+    (["stratum", "--size", "1", "1", "1", "--mu0", "-0.2"], "--mu0 must be non-negative"),
+]
+
+
+@pytest.mark.parametrize("argv, message", BAD, ids=[" ".join(a[:3]) for a, _ in BAD])
+def test_bad_input_is_refused_by_name_before_any_work(argv, message, tmp_path, capsys):
+    (tmp_path / "steep.toml").write_text("theta0 = 90\n")
+    (tmp_path / "fast.toml").write_text("scale = 'demo'\nsafety = 5\n")
+    (tmp_path / "a.file").write_text("")
+    fill = {"tmp": str(tmp_path), "file": str(tmp_path / "a.file")}
+    assert main([a.format(**fill) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert message.format(**fill) in err and "Traceback" not in err
+    assert not (tmp_path / "run" / "scene.toml").exists()  # nothing written for a bad scene
+
+
+@pytest.mark.parametrize("command, result", [("impact", "impact.h5"), ("demo", "demo.h5")])
+def test_a_rerun_into_a_folder_with_results_is_refused_unless_overwrite(command, result,
+                                                                        tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / result).write_bytes(b"an earlier run")
+    args = [command, "--out", str(out)] + (["--scale", "demo"] if command == "impact" else [])
+    assert main(args) == 2
+    assert f"already holds {result} of an earlier run" in capsys.readouterr().err
+    assert (out / result).read_bytes() == b"an earlier run"
+    assert sorted(p.name for p in out.iterdir()) == [result]
+
+
+def test_the_version_is_printed(capsys):
+    from rockimpact import __version__
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0 and capsys.readouterr().out.strip() == f"rockimpact {__version__}"
