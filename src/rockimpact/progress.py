@@ -39,5 +39,9 @@ class ProgressBar:
         self.bar.refresh()
 
     def close(self, sim) -> None:
+        """Stop the bar where the run stopped (a run that ends early fills it there)."""
         self.update(sim)
+        if self.end is not None:
+            self.bar.total = self.bar.n
+        self.bar.refresh()
         self.bar.close()

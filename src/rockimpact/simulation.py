@@ -293,16 +293,19 @@ class Simulation:
         self.refresh()
 
     # ------------------------------------------------------------------ the loop
-    def run(self, until: Trigger | float, progress: bool = False, max_steps: int | None = None):
+    def run(self, until: Trigger | float, progress: bool | str = False,
+            max_steps: int | None = None):
         """Run steps until ``until`` fires (a trigger, or a time [s]).
 
+        ``progress``: a progress bar on stderr, labelled with the text given (or "DEM").
         ``max_steps`` bounds the run in any case. Returns ``self``.
         """
         if not isinstance(until, Trigger):
             until = At(seconds=float(until))
         if self.ledger.start is None:
             self.ledger.start = self.energy().balance
-        bar = ProgressBar(until, self) if progress else None
+        bar = (ProgressBar(until, self, progress if isinstance(progress, str) else "DEM")
+               if progress else None)
         start = _time.perf_counter()
         steps_done = 0
         try:

@@ -233,7 +233,8 @@ class Pluviation(Generator):
             v2 = np.sum(s.particles.velocity**2, axis=1)
             return 0.5 * float(np.mean(s.particles.mass * v2)) < threshold
 
-        sim.run(until=When(settled), max_steps=int(self.max_time / sim.dt), progress=progress)
+        sim.run(until=When(settled), max_steps=int(self.max_time / sim.dt),
+                progress="pluviation" if progress else False)
         p = sim.particles
         ke = 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1)))
         if not hopper.done or ke >= threshold:

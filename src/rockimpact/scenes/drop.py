@@ -92,7 +92,8 @@ def build(scene: DropScene, backend: str = "numba", progress: bool = False) -> S
     sim = Simulation(particles, scene.law, planes=planes, safety=scene.safety, backend=backend,
                      max_initial_overlap=0.2)
     if scene.settle_time > 0:
-        sim.run(until=At(seconds=scene.settle_time), progress=progress)
+        sim.run(until=At(seconds=scene.settle_time),
+                progress="settling" if progress else False)
     length = planes[2].point[0]
     # created in contact at the box's centre: lowered onto the first grain it meets
     sim.apply(LaunchBlock(scene.block_radius, scene.block_mass, scene.height, scene.theta,
@@ -121,7 +122,8 @@ def run(scene: DropScene | None = None, backend: str = "numba",
     sim.recorders += [blk, eng]
     position0, v0 = sim.block.position.copy(), sim.block.velocity.copy()
     start_energy = sim.energy()
-    sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time), progress=progress)
+    sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time),
+            progress="impact" if progress else False)
     e_in = 0.5 * sim.block.mass * float(v0 @ v0)
     summary = ImpactSummary.from_block_table(
         blk.table, position0, v0, sim.block.velocity,

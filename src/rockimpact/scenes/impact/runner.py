@@ -84,7 +84,8 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     interrupted = False
     t0 = _time.perf_counter()
     try:
-        sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time), progress=progress)
+        sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time),
+                progress="impact" if progress else False)
     except KeyboardInterrupt:  # the recorders have finished: their files are closed
         interrupted = True
     tables = {"block": block.table, "energy": energy.table, "probes": probes.table}

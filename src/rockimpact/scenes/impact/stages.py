@@ -141,7 +141,8 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
                      safety=scene.safety, backend=backend, max_initial_overlap=0.05)
     sim.apply(*settling_operations(scene, material, staged))
     if scene.equilibrium_time > 0:
-        sim.run(until=At(seconds=sim.time + scene.equilibrium_time), progress=progress)
+        sim.run(until=At(seconds=sim.time + scene.equilibrium_time),
+                progress="stage iii: equilibrium" if progress else False)
     stages["equilibrium_seconds"] = _time.perf_counter() - t0
     stages["equilibrium_steps"] = sim.step
     stages["equilibrium_kinetic_per_grain"] = float(
