@@ -24,10 +24,8 @@ from . import constants
 
 
 def _demo(args) -> int:
-    from .io import write_results
+    from .io import output_folder, write_results
     from .scenes import drop
-
-    from .io import output_folder
     from .scenes.impact.scene import check_theta0_degrees
 
     check_theta0_degrees("--theta", args.theta)
@@ -36,12 +34,12 @@ def _demo(args) -> int:
     out = output_folder(args.out, ("demo.h5", "demo_block.png"), args.overwrite)
     result = drop.run(scene, progress=not args.quiet)
     s = result.summary
+    facts = {**s.as_dict(), **result.report}
     h5 = write_results(out / "demo.h5", {"block": result.block, "energy": result.energy},
-                       drop.scene_dict(scene), seed=0, summary=_flat(
-                           {**s.as_dict(), **result.report}))
+                       drop.scene_dict(scene), seed=0, summary=_flat(facts))
     png = out / "demo_block.png"
     drop.plot(result.block, png)
-    summary = {**s.as_dict(), **result.report, "results": str(h5), "figure": str(png)}
+    summary = {**facts, "results": str(h5), "figure": str(png)}
     summary.update({k: v for k, v in result.sim.report().items()
                     if k in ("threads", "threading_layer")})
     if args.json:

@@ -1,8 +1,8 @@
 """Physical constants and the source paper's values, in SI units, each stated once.
 
 The paper's tables (reference/000_59dda9882b66f59f.txt): Table 2 (the far field of the
-reference test), Table 3 (the DEM stratum), Table 5 (the far field of the crushable-grain
-campaign); the block and the fall of the Listolade reference test (Sect. 3.1.2). Components
+reference test), Table 3 (the DEM stratum); the block and the fall of the Listolade
+reference test (Sect. 3.1.2). Components
 take these as their defaults; scenes and the command line override them.
 """
 
@@ -24,9 +24,6 @@ FARFIELD_DENSITY = 1720.0  #: rho [kg/m3]
 K0 = 0.9  #: at-rest earth pressure coefficient sigma_h/sigma_v [-]
 FARFIELD_YOUNG = 100e6  #: E [Pa]
 FARFIELD_POISSON = 0.25  #: nu [-]
-
-# ---- Table 5: the far field of the crushable-grain campaign (Appendix B) -------------------
-CRUSHABLE_FARFIELD_YOUNG = 150e6  #: E [Pa] (rho, K0 and nu as in Table 2)
 
 # ---- Sect. 3.1: geometry and the Listolade reference test ----------------------------------
 DEM_WIDTH = 4.0  #: DEM box b [m] (a cube)

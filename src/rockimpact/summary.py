@@ -8,7 +8,7 @@ accelerations are the soil's action over the mass (gravity excluded), in g.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -63,11 +63,6 @@ class ImpactSummary:
     #: What the command line's table shows, in order.
     SHOWN = ("a_z_peak_g", "t_az_peak", "a_x_peak_g", "t_ax_peak", "u_z_max", "u_x_final",
              "e_z", "e_x", "rot_energy_ratio", "contact_duration", "energy_error")
-
-    @classmethod
-    def keys(cls) -> tuple[str, ...]:
-        """The names of the shared fields (a subclass's own come after)."""
-        return tuple(f.name for f in fields(ImpactSummary))
 
     def as_dict(self) -> dict:
         """Every field (None where undefined), JSON-ready."""

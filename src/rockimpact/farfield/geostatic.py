@@ -164,7 +164,7 @@ class StartGeostatic(Operation):
     def __init__(self, k0: float, g: float = constants.GRAVITY, trigger=None):
         check_positive("k0", k0, "-")
         self.k0, self.g, self.trigger = float(k0), float(g), trigger
-        self.state: GeostaticState | None = None
+        self.state: GeostaticState | None = None  # its equilibrium check, once applied
 
     def apply(self, sim) -> None:
         self.state = start_geostatic(_elastic(sim), self.k0, self.g, interface_load=False)

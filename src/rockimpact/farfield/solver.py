@@ -120,13 +120,6 @@ class ElasticFE(FarField):
         freed &= ~self._fixed
         return freed
 
-    @property
-    def static_load(self) -> np.ndarray:
-        """The constant nodal load per dof [N] (gravity, initial stress, reactions), read-only."""
-        view = self._f_static.view()
-        view.flags.writeable = False
-        return view
-
     def set_static_load(self, f: np.ndarray) -> None:
         """Replace the constant nodal load per dof (3 nn,) [N]."""
         f = np.asarray(f, dtype=np.float64)

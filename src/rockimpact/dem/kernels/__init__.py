@@ -29,22 +29,22 @@ class ContactKernels:
     """The force kernels of one contact law (signatures: :mod:`.forces`), each compiled on
     first use, and the law's NumPy ``energy``, with which the rigid partners' few contacts
     are summed. ``kernels`` maps the names of :data:`FORCE_KERNELS` to ready functions (the
-    NumPy twins), or is filled on demand from the law's Numba functions."""
+    NumPy twins), or they are compiled from the law's Numba functions when first asked for
+    (and kept as attributes, so later calls find them directly)."""
 
     def __init__(self, law_class, energy: Callable, kernels: dict | None = None):
         self.law_class, self.energy = law_class, energy
-        self._kernels = dict(kernels or {})
+        self.__dict__.update(kernels or {})
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str):  # only for a kernel not compiled yet
         if name not in FORCE_KERNELS:
             raise AttributeError(name)
-        if name not in self._kernels:
-            f = law_functions(self.law_class, ("force", "energy"))
-            tag = f"{self.law_class.__module__}.{self.law_class.__qualname__}"
-            self._kernels[name] = specialise(getattr(forces, name), tag,
-                                             parallel=FORCE_KERNELS[name],
-                                             law_force=f["force"], law_energy=f["energy"])
-        return self._kernels[name]
+        f = law_functions(self.law_class, ("force", "energy"))
+        tag = f"{self.law_class.__module__}.{self.law_class.__qualname__}"
+        compiled = specialise(getattr(forces, name), tag, parallel=FORCE_KERNELS[name],
+                              law_force=f["force"], law_energy=f["energy"])
+        setattr(self, name, compiled)
+        return compiled
 
 
 def law_functions(law_class, names) -> dict:

@@ -56,10 +56,14 @@ class Prepared:
     sim: Simulation
     scene: ImpactScene
     material: ElasticMaterial
-    staged: bool
     stratum: dict
     impedance: dict
     stages: dict
+
+    @property
+    def staged(self) -> bool:
+        """Whether the far field took the staged (geostatic) start."""
+        return far_field_backend(self.scene.farfield).geostatic
 
 
 def stratum_impedance(scene: ImpactScene, packing, report: dict, backend: str = "numba") -> dict:
@@ -92,11 +96,10 @@ def far_field_material(scene: ImpactScene, impedance: dict) -> ElasticMaterial:
 
 def far_field(scene: ImpactScene, material: ElasticMaterial, backend: str):
     """Stage i: the mesh and the scene's far-field backend on it, with the ``backend``
-    kernels. Returns (far field, whether it takes the staged start)."""
+    kernels."""
     mesh = build_far_field_mesh(scene.dem_width, scene.dem_depth, scene.element_size,
                                 thickness=scene.thickness)
-    entry = far_field_backend(scene.farfield)
-    return entry.build(mesh, material, backend=backend), entry.geostatic
+    return far_field_backend(scene.farfield).build(mesh, material, backend=backend)
 
 
 def settling_operations(scene: ImpactScene, material: ElasticMaterial,
@@ -134,7 +137,8 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
     t0 = _time.perf_counter()
     # i and iii. the far field, coupled to the grains; both relax together
     material = far_field_material(scene, impedance)
-    ff, staged = far_field(scene, material, backend)
+    ff = far_field(scene, material, backend)
+    staged = far_field_backend(scene.farfield).geostatic
     settling = scene.law.replace(friction=scene.deposition_friction,
                                  restitution=SETTLING_RESTITUTION)
     sim = Simulation(packing, settling, coupler=WallZoneCoupler(ff, subcycle=scene.subcycle),
@@ -152,4 +156,4 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
     sim.apply(*impact_operations(scene, staged))
     stratum = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
                                       "d10", "d50", "d60", "seed")}
-    return Prepared(sim, scene, material, staged, stratum, impedance, stages)
+    return Prepared(sim, scene, material, stratum, impedance, stages)
