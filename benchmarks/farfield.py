@@ -65,7 +65,7 @@ def wave_speed_error(h: float, scheme: str = "fe", duration: float = 0.02) -> di
     from rockimpact.farfield.absorbing import LysmerKuhlemeyer
     from rockimpact.farfield.mesh import build_column_mesh
     from rockimpact.farfield.solver import ElasticFD, ElasticFE
-    from rockimpact.roles import InterfaceLoads
+    from rockimpact.roles import NodalLoads
 
     mat = ElasticMaterial(100e6, 0.25, 1720.0)
     col = build_column_mesh(60.0, h)
@@ -80,7 +80,7 @@ def wave_speed_error(h: float, scheme: str = "fe", duration: float = 0.02) -> di
     hist = []
     while fe.time < 0.3:
         s = np.sin(np.pi * fe.time / duration) ** 2 if fe.time < duration else 0.0
-        fe.advance(dt, InterfaceLoads(top, np.tile([0.0, 0.0, -1e4 * s / len(top)], (len(top), 1))))
+        fe.advance(dt, NodalLoads(top, np.tile([0.0, 0.0, -1e4 * s / len(top)], (len(top), 1))))
         hist.append((fe.time, fe.v[3 * rec[0] + 2], fe.v[3 * rec[1] + 2]))
     hist = np.array(hist)
     speed = 20.0 / (peak_time(hist[:, 0], hist[:, 2]) - peak_time(hist[:, 0], hist[:, 1]))

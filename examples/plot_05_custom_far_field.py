@@ -26,7 +26,7 @@ import os
 import numpy as np
 
 from rockimpact.farfield import FarFieldBackend, register_far_field
-from rockimpact.roles import FarField, FarFieldEnergy, InterfaceLoads, InterfaceSurface, Recorder
+from rockimpact.roles import FarField, FarFieldEnergy, InterfaceSurface, NodalLoads, Recorder
 from rockimpact.scenes import impact
 from rockimpact.triggers import Every
 
@@ -62,7 +62,7 @@ class SpringFoundation(FarField):
     def node_displacement(self) -> np.ndarray:
         return self._u_nodes
 
-    def advance(self, dt: float, loads: InterfaceLoads) -> float:
+    def advance(self, dt: float, loads: NodalLoads) -> float:
         on_plate = np.isin(loads.node_ids, self.floor)
         force = self.load = float(loads.forces[on_plate, 2].sum())
         half = 0.5 * dt * self.c

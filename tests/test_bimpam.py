@@ -117,6 +117,38 @@ def test_impact_law_is_mirror_symmetric_and_checks_direction(model):
         impact_law((1.0, 2.0), model=model)
 
 
+def test_the_impact_law_table_is_the_solver_seen_in_the_stratums_frame(model, tmp_path,
+                                                                         capsys):
+    """``bimpam law``: each row's restitution is the direct solve's (r_n = e_z, r_t = e_x on
+    a level stratum), r_t is undefined for a normal impact, the CSV header names units,
+    and on a slope the frame turns with the stratum (a launch along its normal keeps
+    |v_out| = the solve's speed)."""
+    import csv
+
+    from rockimpact.cli import main
+    from rockimpact.macro.impact_law import LAW_COLUMNS, impact_law_table
+
+    rows = impact_law_table([9.8], [0.0, 30.0], model=model)
+    for row, theta in zip(rows, (0.0, 30.0)):
+        s = model.solve(Launch(speed=9.8, theta0=math.radians(theta))).summary
+        assert row["r_n"] == pytest.approx(s.e_z, rel=1e-9)
+        assert math.isnan(row["r_t"]) if theta == 0 else row["r_t"] == pytest.approx(s.e_x, rel=1e-9)
+        assert row["duration"] == pytest.approx(s.contact_duration, rel=1e-9)
+    slope = math.radians(20.0)
+    (row,) = impact_law_table([9.8], [0.0], slope=slope, model=model)
+    s = model.solve(Launch(speed=9.8, slope=slope)).summary
+    assert row["r_speed"] * 9.8 == pytest.approx(math.hypot(s.v_x_final, s.v_z_final), rel=1e-9)
+    out = tmp_path / "law.csv"
+    assert main(["bimpam", "law", "--speeds", "5", "10", "--thetas", "0", "45", "--out",
+                 str(out)]) == 0
+    with out.open() as f:
+        table = list(csv.reader(f))
+    assert table[0][:3] == ["speed_in [m/s]", "theta_in [deg]", "v_n_in [m/s]"]
+    assert len(table) == 5 and len(table[0]) == len(LAW_COLUMNS)
+    assert main(["bimpam", "law", "--speeds", "-5", "--out", str(out)]) == 2
+    assert "--speeds must be positive, got -5 [m/s]" in capsys.readouterr().err
+
+
 def test_calibration_recovers_a_known_history():
     launch = Launch(height=4.9)
     truth = BIMPAM(parameters=BIMPAMParameters(gamma_v=12.0, c_v=3.0))

@@ -56,3 +56,38 @@ def test_the_version_is_printed(capsys):
     with pytest.raises(SystemExit) as stop:
         main(["--version"])
     assert stop.value.code == 0 and capsys.readouterr().out.strip() == f"rockimpact {__version__}"
+
+
+def test_an_impact_that_must_pluviate_says_so_and_how_long_before_it_starts(tmp_path,
+                                                                             monkeypatch, capsys):
+    """Without a cached stratum the paper scale says, before any work, that it rains about
+    150,000 grains for roughly half an hour; a cached stratum says nothing."""
+    from rockimpact import cli
+    from rockimpact.scenes import impact as im
+
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
+    cli._announce_pluviation(im.ImpactScene())
+    err = capsys.readouterr().err
+    assert "pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly 32 min" in err
+    monkeypatch.setattr("rockimpact.io.packings.is_cached", lambda *a: True)
+    cli._announce_pluviation(im.ImpactScene())
+    assert capsys.readouterr().err == ""
+
+
+def test_a_second_stratum_dr_call_reads_its_search_from_the_cache(tmp_path, monkeypatch,
+                                                                   capsys):
+    """``stratum --dr`` keeps the bounds and the mu0 it found: the same call again
+    pluviates nothing but the (cached) full box, and reports the same mu0."""
+    import json
+
+    import rockimpact.generate.density as density
+
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
+    args = ["stratum", "--size", "0.5", "0.5", "0.5", "--dr", "1", "--json"]
+    assert main(args) == 0
+    first = json.loads(capsys.readouterr().out)
+    monkeypatch.setattr(density, "find_friction", lambda *a, **k: pytest.fail("searched again"))
+    monkeypatch.setattr(density, "density_bounds", lambda *a, **k: pytest.fail("bounds again"))
+    assert main(args) == 0
+    second = json.loads(capsys.readouterr().out)
+    assert second["cached"] and second["mu0"] == first["mu0"] and second["e"] == first["e"]

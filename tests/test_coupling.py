@@ -243,6 +243,19 @@ def small_impact(tmp_path_factory, stratum_cache):
                 code = main(["impact", str(folder / "scene.toml"), "--farfield", ff, "--json",
                              "--quiet", "--out", str(folder / ff)] + paraview)
             out[ff] = (code, json.loads(buffer.getvalue()))
+        # the same stratum again, read from a packing file as 'rockimpact stratum --out'
+        # writes it
+        from rockimpact.io.packings import save_packing
+        from rockimpact.scenes import impact as im
+
+        own = im.pluviated_stratum(im.ImpactScene.from_toml(folder / "scene.toml"))
+        save_packing(folder / "packing.h5", own.packing, own.parameters, own.report, own.seed)
+        buffer = io.StringIO()
+        with contextlib.redirect_stdout(buffer):
+            code = main(["impact", str(folder / "scene.toml"), "--stratum",
+                         str(folder / "packing.h5"), "--json", "--quiet", "--out",
+                         str(folder / "file")])
+        out["file"] = (code, json.loads(buffer.getvalue()))
     finally:
         if old is None:
             os.environ.pop("ROCKIMPACT_CACHE")
@@ -272,6 +285,58 @@ def test_impact_command_writes_results_figures_and_closes_its_ledger(small_impac
     assert energy["radiated"][-1] > 0  # the far field's dashpots took energy away
     for name in ("impact_block.png", "impact_energy.png", "scene.toml"):
         assert (folder / "fe" / name).exists()
+
+
+def test_a_run_file_holds_its_provenance_units_and_a_scene_that_round_trips(small_impact,
+                                                                           stratum_cache):
+    """impact.h5 names the commit, Python, CPU and the stratum's cache key, gives the unit
+    of every summary entry, and holds the scene file that rebuilds the scene."""
+    import tomllib
+
+    from rockimpact.io.results import read_results
+    from rockimpact.scenes import impact as im
+
+    folder, out = small_impact
+    r = read_results(folder / "fe" / "impact.h5")
+    attrs = r["attrs"]
+    assert attrs["git_commit"] and attrs["python_version"].count(".") == 2
+    assert attrs["cpu"] and attrs["numba_version"]
+    rebuilt = im.ImpactScene.from_dict(tomllib.loads(attrs["scene_file"]))
+    assert rebuilt == im.ImpactScene.from_toml(folder / "fe" / "scene.toml")
+    assert rebuilt.theta0 == pytest.approx(r["scene"]["theta0"], rel=1e-12)
+    assert r["scene_units"]["theta0"] == "rad" and r["scene_units"]["height"] == "m"
+    units = r["summary_units"]
+    assert units["a_z_peak_g"] == "g" and units["u_z_max"] == "m"
+    assert units["energy.friction"] == "J" and units["stratum.d50"] == "m"
+    assert "?" not in units.values(), [k for k, u in units.items() if u == "?"]
+    key = r["summary"]["stratum.cache_key"]
+    assert r["summary"]["stratum.source"] in ("cache", "pluviated")  # the first use pluviates
+    assert (stratum_cache / f"{key}.h5").exists()
+
+
+def test_impact_of_a_packing_file_is_the_impact_of_the_same_stratum(small_impact, tmp_path,
+                                                                     capsys):
+    """``impact --stratum FILE`` with the scene's own packing gives its run bit for bit; a
+    packing that does not fill the scene's DEM box is refused by name before any work."""
+    from rockimpact.cli import main
+    from rockimpact.io.results import read_results
+
+    folder, out = small_impact
+    (code, file_run), (_, own_run) = out["file"], out["fe"]
+    assert code == 0 and file_run["a_z_peak_g"] == own_run["a_z_peak_g"]
+    assert file_run["u_z_max"] == own_run["u_z_max"]
+    summary = read_results(folder / "file" / "impact.h5")["summary"]
+    assert summary["stratum.source"] == str(folder / "packing.h5")
+    wide = tmp_path / "wide.toml"
+    wide.write_text((folder / "scene.toml").read_text().replace("dem_width = 1.0",
+                                                                 "dem_width = 2.0"))
+    assert main(["impact", str(wide), "--stratum", str(folder / "packing.h5"),
+                 "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "holds a packing of 1 x 1 x 0.5 m; the scene's DEM box is 2 x 2 x 0.5 m" in err
+    assert not (tmp_path / "run").exists()
+    assert main(["impact", str(wide), "--stratum", str(tmp_path / "none.h5")]) == 2
+    assert "--stratum" in capsys.readouterr().err
 
 
 def test_impact_paraview_output_is_readable(small_impact):

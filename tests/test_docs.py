@@ -23,7 +23,7 @@ def python_blocks(page: Path) -> list[str]:
     return blocks
 
 
-@pytest.mark.parametrize("page, n_blocks", [("extending.rst", 2), ("farfield.rst", 1),
+@pytest.mark.parametrize("page, n_blocks", [("extending.rst", 2), ("farfield.rst", 2),
                                             ("bimpam.rst", 1)])
 def test_worked_examples_run(page, n_blocks):
     blocks = python_blocks(DOCS / page)

@@ -10,7 +10,7 @@ from rockimpact.farfield.absorbing import LysmerKuhlemeyer
 from rockimpact.farfield.mesh import build_column_mesh, build_far_field_mesh
 from rockimpact.farfield.operators import element_operator, lumped_mass
 from rockimpact.farfield.solver import ElasticFD, ElasticFE
-from rockimpact.roles import InterfaceLoads
+from rockimpact.roles import NodalLoads
 
 FAR_FIELDS = {"fe": ElasticFE, "fd": ElasticFD}
 
@@ -118,7 +118,7 @@ def _pulse(fe, col, component, duration=0.01, t_end=0.3, receivers=(-10.0, -30.0
     direction[component] = -1e4 / len(top)
     while fe.time < t_end:
         s = np.sin(np.pi * fe.time / duration) ** 2 if fe.time < duration else 0.0
-        fe.advance(dt, InterfaceLoads(top, np.tile(direction * s, (len(top), 1))))
+        fe.advance(dt, NodalLoads(top, np.tile(direction * s, (len(top), 1))))
         hist.append([fe.time] + [fe.v[3 * r + component] for r in rec])
         energies.append(fe.energy())
     return np.array(hist), energies
@@ -196,7 +196,7 @@ def _receiver_error(scheme, h, duration=0.04, depth=10.0):
     t, v = [], []
     while fe.time < 0.15:
         s = np.sin(np.pi * fe.time / duration) ** 2 if fe.time < duration else 0.0
-        fe.advance(dt, InterfaceLoads(top, np.tile([0.0, 0.0, -1e4 * s / len(top)], (len(top), 1))))
+        fe.advance(dt, NodalLoads(top, np.tile([0.0, 0.0, -1e4 * s / len(top)], (len(top), 1))))
         t.append(fe.time - 0.5 * dt)  # v lives at the half step
         v.append(fe.v[3 * rec + 2])
     t, v = np.array(t), np.array(v)

@@ -72,6 +72,7 @@ def _impact(args) -> int:
     from .io import output_folder, write_results
     from .scenes import impact as im
     from .scenes.impact.plots import plot_block, plot_energy, plot_probes
+    from .scenes.impact.runner import report_units
     from .scenes.impact.scene import check_theta0_degrees
     from .summary import ImpactSummary
 
@@ -85,10 +86,13 @@ def _impact(args) -> int:
         scene = im.ImpactScene.from_toml(args.scene, args.scale, **overrides)
     else:
         scene = im.ImpactScene.from_dict({}, args.scale, **overrides)
+    stratum = im.stratum_from_file(args.stratum, scene) if args.stratum else None
     out = output_folder(args.out, IMPACT_FILES, args.overwrite)
     (out / "scene.toml").write_text(scene.to_toml())
+    if stratum is None:
+        _announce_pluviation(scene)
     try:
-        prepared = im.prepare(scene, progress=not args.quiet)
+        prepared = im.prepare(scene, progress=not args.quiet, stratum=stratum)
     except KeyboardInterrupt:
         print(f"rockimpact impact: interrupted while preparing the stratum and stage iii; "
               f"only {out / 'scene.toml'} was written", file=sys.stderr)
@@ -105,9 +109,11 @@ def _impact(args) -> int:
     result = im.run(scene, progress=not args.quiet, prepared=prepared)
     bimpam = im.bimpam_beside(scene)
     s, r, b = result.summary, result.report, bimpam.summary
+    flat = _flat({**s.as_dict(), **r})
     h5 = write_results(out / "impact.h5", {**result.tables, "bimpam": bimpam.table},
-                       im.scene_dict(scene), seed=scene.seed,
-                       summary=_flat({**s.as_dict(), **r}))
+                       im.scene_dict(scene), seed=prepared.stratum["seed"], summary=flat,
+                       scene_units=im.UNITS, scene_file=scene.to_toml(),
+                       summary_units={**report_units(flat), **ImpactSummary.UNITS})
     title = (f"H = {scene.height:g} m, theta0 = {math.degrees(scene.theta0):g} deg, "
              f"far field {scene.farfield} ({r['n_grains']} grains)"
              + (", interrupted" if result.interrupted else ""))
@@ -115,6 +121,7 @@ def _impact(args) -> int:
                plot_energy(result.tables["energy"], s.e_kin_in, out / "impact_energy.png")]
     if len(result.tables["probes"]):
         figures.append(plot_probes(result.tables["probes"], im.PROBES_X_OVER_R,
+                                   im.PROBES_Z_OVER_R, im.COORDINATION_Z_OVER_R,
                                    out / "impact_probes.png"))
     summary = {k: getattr(s, k) for k in ImpactSummary.SHOWN}
     summary.update({k: r[k] for k in IMPACT_REPORT})
@@ -139,6 +146,27 @@ def _impact(args) -> int:
     return 130 if result.interrupted else 0
 
 
+def _rounded(n: int) -> int:
+    """``n`` to two significant figures (an estimate's worth)."""
+    return int(round(n, 2 - len(str(int(n)))))
+
+
+def _announce_pluviation(scene) -> None:
+    """Say, before it starts, that the stratum must be pluviated first and roughly how long
+    that takes (it is cached for the next run)."""
+    from .io.packings import cache_folder, is_cached
+
+    plu = scene.pluviation()
+    if is_cached(plu, scene.seed):
+        return
+    grains, seconds = plu.estimate(scene.seed)
+    took = f"{seconds / 60:.0f} min" if seconds >= 90 else f"{seconds:.0f} s"
+    box = f"{scene.dem_width:g} x {scene.dem_width:g} x {scene.dem_depth:g} m"
+    print(f"rockimpact impact: no stratum for this scene in the cache ({cache_folder()}): "
+          f"pluviating about {_rounded(grains):,} grains into {box} first, roughly {took} on "
+          "two cores (once; then cached)", file=sys.stderr, flush=True)
+
+
 def _flat(summary: dict, prefix: str = "") -> dict:
     """A nested summary as flat HDF5 attributes (None as NaN)."""
     out = {}
@@ -155,7 +183,7 @@ def _stratum(args) -> int:
 
     from .errors import ParameterError
     from .generate import PSD, Pluviation
-    from .generate.density import friction_for_dr
+    from .generate.density import cached_friction_for_dr
     from .io.packings import cached_packing, save_packing
 
     import time
@@ -173,7 +201,7 @@ def _stratum(args) -> int:
                      fall_height=args.fall_height)
     bounds = None
     if args.dr is not None:
-        mu0, bounds, _ = friction_for_dr(plu, args.seed, args.dr)
+        mu0, bounds = cached_friction_for_dr(plu, args.seed, args.dr)
         plu = replace(plu, friction=mu0)
     packing, report, cached = cached_packing(plu, args.seed, progress=not args.json)
     if args.out:
@@ -248,6 +276,8 @@ def _bimpam_model(args):
 def _bimpam(args) -> int:
     if getattr(args, "action", None) == "sweep":
         return _bimpam_sweep(args)
+    if getattr(args, "action", None) == "law":
+        return _bimpam_law(args)
     from .errors import ParameterError
     from .macro import Launch
     from .summary import ImpactSummary
@@ -308,6 +338,28 @@ def _bimpam_sweep(args) -> int:
     return 0
 
 
+def _bimpam_law(args) -> int:
+    from .errors import ParameterError
+    from .io import output_folder
+    from .macro.impact_law import impact_law_table, write_law_csv
+
+    if not 0.0 <= args.slope < 90.0:
+        raise ParameterError(f"--slope must lie in [0, 90) deg, got {args.slope:g} [deg]")
+    for v in args.speeds:
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"--speeds must be positive, got {v:g} [m/s]")
+    for t in args.thetas:
+        if not 0.0 <= t < 90.0:
+            raise ParameterError(f"--thetas must lie in [0, 90) deg, got {t:g} [deg]")
+    path = Path(args.out)
+    output_folder(path.parent, (path.name,), args.overwrite, option="--out's folder")
+    rows = impact_law_table(args.speeds, args.thetas, math.radians(args.slope),
+                            model=_bimpam_model(args))
+    write_law_csv(rows, path)
+    print(json.dumps({"csv": str(path), "impacts": len(rows)}))
+    return 0
+
+
 def _bench(args) -> int:
     import runpy
 
@@ -347,7 +399,8 @@ def main(argv=None) -> int:
     st.add_argument("--fall-height", type=float, default=0.2, help="fall of the rain [m]")
     st.add_argument("--dr", type=float, default=None, help="target relative density [-]: mu0 is searched on a small specimen "
                     "(e_min, e_max cached), then the box is pluviated once")
-    st.add_argument("--seed", type=int, default=0)
+    st.add_argument("--seed", type=int, default=constants.STRATUM_SEED,
+                    help=f"random seed [-] ({constants.STRATUM_SEED}, as 'impact')")
     st.add_argument("--json", action="store_true")
     st.add_argument("--out", default=None, help="also write the packing (HDF5)")
     st.set_defaults(func=_stratum)
@@ -389,6 +442,17 @@ def main(argv=None) -> int:
     sw.add_argument("--me", type=float, default=15.0, help="plate-load modulus of the "
                     "Labiouse correlation [MPa]")
     sw.add_argument("--out", required=True, help="output folder")
+    law = bsub.add_parser("law", help="the impact law for trajectory codes: restitution, "
+                          "peak force, penetration and duration over incoming speed and "
+                          "angle, as CSV with units")
+    model_args(law, inherit=True)
+    law.add_argument("--speeds", type=float, nargs="+", default=[5.0, 10.0, 15.0, 20.0, 25.0],
+                     help="incoming speeds [m/s]")
+    law.add_argument("--thetas", type=float, nargs="+", default=[0.0, 15.0, 30.0, 45.0, 60.0],
+                     help="inclinations from the stratum's normal [deg]")
+    law.add_argument("--slope", type=float, default=0.0, help="stratum inclination [deg]")
+    law.add_argument("--out", required=True, help="CSV file")
+    law.add_argument("--overwrite", action="store_true", help="replace an existing file")
     from .farfield.backends import far_field_backends, far_field_names
 
     im = sub.add_parser("impact", help="the coupled DEM-far-field impact (the paper's "
@@ -403,6 +467,9 @@ def main(argv=None) -> int:
     im.add_argument("--farfield", choices=far_field_names(), default=None,
                     help="far-field backend: " + "; ".join(
                         f"{b.name}: {b.summary}" for b in far_field_backends()))
+    im.add_argument("--stratum", default=None, metavar="FILE", help="impact this packing "
+                    "(written by 'rockimpact stratum --out'; it must fill the scene's DEM box) "
+                    "instead of the scene's own")
     im.add_argument("--paraview", action="store_true", help="also write grain and force VTU "
                     "frames (PVD index) and the far field's XDMF series, every 2 ms")
     im.add_argument("--json", action="store_true", help="print the summary as JSON")

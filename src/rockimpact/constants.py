@@ -32,3 +32,6 @@ ELEMENT_SIZE = 0.5  #: far-field element edge l [m]
 BLOCK_RADIUS = 0.45  #: R [m]
 BLOCK_MASS = 850.0  #: m [kg]
 FALL_HEIGHT = 4.9  #: H [m]
+
+# ---- ours, not the paper's -----------------------------------------------------------------
+STRATUM_SEED = 1  #: the pluviation's default random seed, in every command and scene [-]

@@ -106,8 +106,9 @@ class Generator(ABC):
 
 
 @dataclass
-class InterfaceLoads:
-    """Loads the DEM puts on the far field in one step.
+class NodalLoads:
+    """Forces on far-field nodes for one step: the DEM's on the interface (the coupler's),
+    or any other (a footing, a pulse).
 
     Attributes
     ----------
@@ -175,6 +176,11 @@ class FarField(ABC):
     def stable_time_step(self) -> float:
         """Largest stable step of its scheme [s] (``math.inf`` if none)."""
 
+    def stable_time_step_bound(self) -> float:
+        """A cheap lower bound of :meth:`stable_time_step` [s]: when it already exceeds
+        every other limit, the exact step need not be computed (the step itself here)."""
+        return self.stable_time_step()
+
     @abstractmethod
     def interface(self, boundary: str = "interface") -> InterfaceSurface:
         """The surface ``boundary`` that faces the grains, where it is now."""
@@ -188,7 +194,7 @@ class FarField(ABC):
         """Nodal displacements (nn, 3) [m]."""
 
     @abstractmethod
-    def advance(self, dt: float, loads: InterfaceLoads) -> float:
+    def advance(self, dt: float, loads: NodalLoads) -> float:
         """Advance by ``dt`` [s] under the interface ``loads``; returns their work over the
         step [J] (the far field's own measure of it, at its mean nodal velocity)."""
 

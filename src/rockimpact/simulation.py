@@ -21,13 +21,13 @@ from .dem.walls import FacetWall, Plane
 from .errors import ParameterError, check_positive
 from .flags import NO_ROTATION
 from .progress import ProgressBar
-from .roles import ContactLaw, Coupler, FarField, FarFieldEnergy, InterfaceLoads, Operation, Recorder
+from .roles import ContactLaw, Coupler, FarField, FarFieldEnergy, NodalLoads, Operation, Recorder
 from .state import BlockState, ContactState, ParticleState, read_only
 from .triggers import At, Trigger
 
 __all__ = ["EnergyBudget", "FarFieldFields", "Simulation", "Snapshot"]
 
-_NO_LOADS = InterfaceLoads(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
+_NO_LOADS = NodalLoads(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
 
 
 def _gravity_vector(gravity) -> np.ndarray:

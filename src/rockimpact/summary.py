@@ -60,6 +60,12 @@ class ImpactSummary:
     e_kin_in: float
     energy_error: float
 
+    #: The unit of each field.
+    UNITS = {"a_z_peak_g": "g", "t_az_peak": "s", "a_x_peak_g": "g", "t_ax_peak": "s",
+             "u_z_max": "m", "u_x_final": "m", "v_x_final": "m/s", "v_z_final": "m/s",
+             "e_z": "-", "e_x": "-", "rot_energy_ratio": "-", "contact_duration": "s",
+             "e_kin_in": "J", "energy_error": "-"}
+
     #: What the command line's table shows, in order.
     SHOWN = ("a_z_peak_g", "t_az_peak", "a_x_peak_g", "t_ax_peak", "u_z_max", "u_x_final",
              "e_z", "e_x", "rot_energy_ratio", "contact_duration", "energy_error")

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..dem.walls import FacetWall
 from ..errors import ParameterError
-from ..roles import Coupler, FarField, InterfaceLoads
+from ..roles import Coupler, FarField, NodalLoads
 
 
 class WallZoneCoupler(Coupler):
@@ -71,7 +71,7 @@ class WallZoneCoupler(Coupler):
         measure dt F . vbar at the interface nodes."""
         return self._work_sent
 
-    def send(self) -> InterfaceLoads | None:
+    def send(self) -> NodalLoads | None:
         """The vertex forces of this step as nodal loads (their mean over the subcycle), or
         None while a subcycle is under way."""
         self._force_sum += self.wall.vertex_force
@@ -81,7 +81,7 @@ class WallZoneCoupler(Coupler):
         forces = self._force_sum / self._count
         self._force_sum[...] = 0.0
         self._count = 0
-        return InterfaceLoads(self.nodes, forces)
+        return NodalLoads(self.nodes, forces)
 
     def receive(self) -> None:
         """The vertices take the far field's nodal velocities."""

@@ -19,7 +19,12 @@ def critical_time_step(law, particles, far_field=None, subcycle: int = 1) -> tup
         candidates.append((law.critical_time_step(float(p.radius[i]), float(p.mass[i])),
                            "lightest grain"))
     if far_field is not None:
-        candidates.append((far_field.stable_time_step() / subcycle, "far field"))
+        # the exact step costs a global eigenvalue solve: skip it where the cheap bound
+        # shows that the far field cannot set the step
+        bound = far_field.stable_time_step_bound() / subcycle
+        if not candidates or bound < candidates[0][0]:
+            bound = far_field.stable_time_step() / subcycle
+        candidates.append((bound, "far field"))
     if not candidates:
         raise ParameterError("a simulation needs grains or a far field")
     dt, reason = min(candidates)

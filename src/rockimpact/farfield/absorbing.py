@@ -72,3 +72,16 @@ class MassProportionalDamping(Absorber):
 
     def coefficients(self, mesh, material: ElasticMaterial, mass: np.ndarray) -> np.ndarray:
         return self.omega * np.asarray(mass, dtype=float)
+
+
+class CombinedDamping(Absorber):
+    """The sum of several dampings, e.g. the dashpots with a light mass-proportional
+    damping: ``CombinedDamping(LysmerKuhlemeyer(), MassProportionalDamping(5.0))``."""
+
+    def __init__(self, *parts: Absorber):
+        if not parts or not all(isinstance(p, Absorber) for p in parts):
+            raise ParameterError(f"CombinedDamping takes Absorbers, got {parts!r}")
+        self.parts = parts
+
+    def coefficients(self, mesh, material: ElasticMaterial, mass: np.ndarray) -> np.ndarray:
+        return sum(p.coefficients(mesh, material, mass) for p in self.parts)

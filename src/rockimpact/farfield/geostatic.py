@@ -48,8 +48,7 @@ def initial_stress_force(far_field, k0: float, g: float = constants.GRAVITY) -> 
     t = mesh.t.T
     corners = mesh.p.T[t]
     f = np.zeros(far_field.n_dofs)
-    points, weights, grads = far_field.discretisation.quadrature(corners,
-                                                                 far_field.operator.group)
+    points, weights, grads = far_field.discretisation.quadrature(corners)
     sigma = geostatic_stress(points[..., 2], rho, k0, g)  # (ne, q, 3, 3)
     fe = np.einsum("eq,eqij,eqaj->eai", weights, sigma, grads).reshape(len(t), -1)
     np.add.at(f, far_field.operator.dofs, fe)

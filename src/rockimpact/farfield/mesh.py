@@ -12,6 +12,9 @@ Boundaries (facet index arrays in ``FarFieldMesh.boundaries``):
 - ``top``: the free surface of the far field, z = 0 outside the DEM box;
 - ``absorbing``: the outer sides and bottom, also one by one as ``absorbing_xmin``,
   ``absorbing_xmax``, ``absorbing_ymin``, ``absorbing_ymax``, ``absorbing_bottom``.
+
+A plain box (:func:`build_box_mesh`) has the same outer faces and no interface: the far field
+on its own, for footings, plate tests and analytic checks.
 """
 
 from __future__ import annotations
@@ -205,20 +208,63 @@ def build_far_field_mesh(dem_width: float, dem_depth: float, element_size: float
     def near(a, b):
         return np.abs(a - b) < tol
 
+    boundaries, (x, y, zz) = _outer_faces(mesh, half, half, z[0], tol)
+    boundary = mesh.boundary_facets()
+    in_plan = (np.abs(x) < b2 + tol) & (np.abs(y) < b2 + tol)
+    boundaries["top"] = boundary[near(zz, 0.0) & ~in_plan]
+    boundaries["interface"] = boundary[in_plan & (zz > -dem_depth - tol) & ~near(zz, 0.0)]
+    return FarFieldMesh(mesh, float(dem_width), float(dem_depth), float(h), boundaries)
+
+
+def _outer_faces(mesh, half_x: float, half_y: float, bottom: float, tol: float):
+    """The named outer faces of a mesh in [-half_x, half_x] x [-half_y, half_y] x
+    [bottom, 0] [m] (the absorbing ones, one by one and together, and the whole of z = 0 as
+    ``top``), and the midpoints (3, k) of its boundary facets."""
     boundary = mesh.boundary_facets()
     mid = mesh.p[:, mesh.facets[:, boundary]].mean(axis=1)
-    x, y, zz = mid
-    in_plan = (np.abs(x) < b2 + tol) & (np.abs(y) < b2 + tol)
-    named = {
-        "absorbing_xmin": near(x, -half), "absorbing_xmax": near(x, half),
-        "absorbing_ymin": near(y, -half), "absorbing_ymax": near(y, half),
-        "absorbing_bottom": near(zz, z[0]),
-        "top": near(zz, 0.0) & ~in_plan,
-        "interface": in_plan & (zz > -dem_depth - tol) & ~near(zz, 0.0),
-    }
-    boundaries = {k: boundary[v].astype(np.int64) for k, v in named.items()}
-    boundaries["absorbing"] = np.sort(np.concatenate([boundaries[k] for k in ABSORBING_FACES]))
-    return FarFieldMesh(mesh, float(dem_width), float(dem_depth), float(h), boundaries)
+    x, y, z = mid
+    named = {"absorbing_xmin": np.abs(x + half_x) < tol,
+             "absorbing_xmax": np.abs(x - half_x) < tol,
+             "absorbing_ymin": np.abs(y + half_y) < tol,
+             "absorbing_ymax": np.abs(y - half_y) < tol,
+             "absorbing_bottom": np.abs(z - bottom) < tol, "top": np.abs(z) < tol}
+    faces = {k: boundary[v].astype(np.int64) for k, v in named.items()}
+    faces["absorbing"] = np.sort(np.concatenate([faces[k] for k in ABSORBING_FACES]))
+    return faces, mid
+
+
+def build_box_mesh(width: float, depth: float, element_size: float,
+                   length: float | None = None, kind: str = "hex") -> FarFieldMesh:
+    """A plain box of elastic continuum, no DEM box cut out: x in [-width/2, width/2],
+    y in [-length/2, length/2] (``length`` = ``width`` by default), z in [-depth, 0] [m],
+    elements of edge ``element_size`` [m] (which must divide the three), hexahedra or
+    ``kind="tet"`` (six tetrahedra each).
+
+    Boundaries: ``top`` (z = 0), ``absorbing_xmin``, ``absorbing_xmax``,
+    ``absorbing_ymin``, ``absorbing_ymax``, ``absorbing_bottom`` and their union
+    ``absorbing``: the names the dashpots and the geostatic start use; fix them, roller
+    them or give them dashpots as a problem needs."""
+    length = width if length is None else length
+    for name, value in (("width", width), ("length", length), ("depth", depth),
+                        ("element_size", element_size)):
+        check_positive(name, value, "m")
+    for name, value in (("width", width), ("length", length), ("depth", depth)):
+        if not _divides(value, element_size):
+            raise ParameterError(f"element_size {element_size:g} m must divide {name} "
+                                 f"{value:g} [m]")
+    if kind not in ("hex", "tet"):
+        raise ParameterError(f"kind must be 'hex' or 'tet', got {kind!r}")
+    h = element_size
+
+    def axis(lo, hi):
+        return np.linspace(lo, hi, int(round((hi - lo) / h)) + 1)
+
+    mesh = skfem.MeshHex.init_tensor(axis(-width / 2, width / 2), axis(-length / 2, length / 2),
+                                     axis(-depth, 0.0))
+    if kind == "tet":
+        mesh = mesh.to_meshtet()
+    boundaries, _ = _outer_faces(mesh, width / 2, length / 2, -depth, 1e-9 * h)
+    return FarFieldMesh(mesh, 0.0, 0.0, float(h), boundaries)
 
 
 def build_column_mesh(length: float, element_size: float, width: float | None = None,

@@ -9,9 +9,10 @@ matrices (Hughes 1987, Sect. 3.7)::
 for trilinear hexahedra (axis-aligned boxes, 2 x 2 x 2 Gauss points) and linear tetrahedra
 (one point, exact). Elements are grouped by shape: a uniform structured mesh has a single
 element matrix, so assembly is a broadcast and the per-step internal force an
-element-by-element product (dem-style kernels in farfield/kernels.py). scikit-fem's generic
-``linear_elasticity`` assembly gives the same matrix (tests) but takes tens of seconds on the
-paper's mesh (reference/far_field.md, 1.6).
+element-by-element product (dem-style kernels in farfield/kernels.py); the matrices of all
+shapes are built at once, vectorised over elements (a graded mesh has one per element).
+scikit-fem's generic ``linear_elasticity`` assembly gives the same matrix (tests) but takes
+tens of seconds on the paper's mesh (reference/far_field.md, 1.6).
 
 The structured finite-difference backend of the paper (FLAC3D's mixed-discretisation zones)
 is linear too: its zone operator is built here as a 24 x 24 matrix and runs in the same
@@ -38,55 +39,68 @@ from ..materials import ElasticMaterial
 _GAUSS = np.array([-1.0, 1.0]) / math.sqrt(3.0)
 
 
+def _gauss_points():
+    """The 2 x 2 x 2 Gauss points (8, 3) of the reference cube [-1, 1]^3."""
+    return np.array([[a, b, c] for a in _GAUSS for b in _GAUSS for c in _GAUSS])
+
+
 def _box_gradients(signs, half):
-    """Shape-function gradients (8 gauss, 8 nodes, 3) and the Jacobian determinant of an
-    axis-aligned box with corner ``signs`` (8, 3) in {-1, 1} and half sizes ``half`` (3,)."""
-    xi = np.array([[a, b, c] for a in _GAUSS for b in _GAUSS for c in _GAUSS])  # (8, 3)
-    factors = 1.0 + signs[None, :, :] * xi[:, None, :]  # (g, a, k)
-    grads = np.empty((8, 8, 3))
+    """Shape-function gradients (ne, 8 gauss, 8 nodes, 3) [1/m] of axis-aligned boxes with
+    corner ``signs`` (ne, 8, 3) in {-1, 1} and half sizes ``half`` (ne, 3) [m]."""
+    xi = _gauss_points()
+    factors = 1.0 + signs[:, None, :, :] * xi[None, :, None, :]  # (e, g, a, k)
+    grads = np.empty(factors.shape)
     for k in range(3):
-        others = [l for l in range(3) if l != k]
-        grads[:, :, k] = (0.125 * signs[None, :, k] * factors[:, :, others[0]]
-                          * factors[:, :, others[1]] / half[k])
-    return grads, float(np.prod(half))
+        o = [l for l in range(3) if l != k]
+        grads[..., k] = (0.125 * signs[:, None, :, k] * factors[..., o[0]] * factors[..., o[1]]
+                         / half[:, None, None, k])
+    return grads
+
+
+def _box_geometry(corners):
+    """Centres (ne, 3), half sizes (ne, 3) and corner signs (ne, 8, 3) of hexahedra
+    ``corners`` (ne, 8, 3), which must be axis-aligned boxes."""
+    lo, hi = corners.min(axis=1), corners.max(axis=1)
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    offset = corners - centre[:, None, :]
+    if not np.allclose(np.abs(offset), half[:, None, :], rtol=0,
+                       atol=1e-9 * float(half.max(initial=1.0))):
+        raise ParameterError("hexahedra must be axis-aligned boxes (use kind='tet' otherwise)")
+    return centre, half, np.sign(offset)
 
 
 def _stiffness_from_gradients(grads, weights, lam, mu):
-    """sum_g w_g [lambda B_ai B_bj + mu B_aj B_bi + mu delta_ij B_a.B_b] as (3n, 3n)."""
-    n = grads.shape[1]
-    k = (lam * np.einsum("g,gai,gbj->aibj", weights, grads, grads)
-         + mu * np.einsum("g,gaj,gbi->aibj", weights, grads, grads)
-         + mu * np.einsum("g,gak,gbk,ij->aibj", weights, grads, grads, np.eye(3)))
-    return k.reshape(3 * n, 3 * n)
+    """sum_g w_g [lambda B_ai B_bj + mu B_aj B_bi + mu delta_ij B_a.B_b] as (ne, 3n, 3n)
+    from gradients (ne, g, n, 3) and weights (ne, g)."""
+    ne, _, n, _ = grads.shape
+    k = (lam * np.einsum("eg,egai,egbj->eaibj", weights, grads, grads)
+         + mu * np.einsum("eg,egaj,egbi->eaibj", weights, grads, grads))
+    laplace = mu * np.einsum("eg,egak,egbk->eab", weights, grads, grads)
+    k += laplace[:, :, None, :, None] * np.eye(3)[None, None, :, None, :]
+    return k.reshape(ne, 3 * n, 3 * n)
 
 
-def _hex_matrix(corners, lam, mu):
-    lo, hi = corners.min(axis=0), corners.max(axis=0)
-    half = 0.5 * (hi - lo)
-    signs = np.sign(corners - 0.5 * (lo + hi))
-    if not np.allclose(np.abs(corners - 0.5 * (lo + hi)), half, rtol=0, atol=1e-9 * half.max()):
-        raise ParameterError("hexahedra must be axis-aligned boxes (use kind='tet' otherwise)")
-    grads, det = _box_gradients(signs, half)
-    return _stiffness_from_gradients(grads, np.full(8, det), lam, mu), 8.0 * det
-
-
-def _tet_matrix(corners, lam, mu):
-    edges = (corners[1:] - corners[0]).T  # columns x1-x0, x2-x0, x3-x0
-    det = np.linalg.det(edges)
-    if not abs(det) > 0:
-        raise ParameterError("a tetrahedron has zero volume")
-    inv = np.linalg.inv(edges)  # rows: gradients of the barycentric coordinates 1..3
-    grads = np.vstack([-inv.sum(axis=0), inv])[None]  # (1, 4, 3)
-    volume = abs(det) / 6.0
-    return _stiffness_from_gradients(grads, np.array([volume]), lam, mu), volume
+def _hex_matrices(corners, lam, mu):
+    _, half, signs = _box_geometry(corners)
+    det = np.prod(half, axis=1)
+    weights = np.repeat(det[:, None], 8, axis=1)
+    return _stiffness_from_gradients(_box_gradients(signs, half), weights, lam, mu), 8.0 * det
 
 
 def _tet_gradients(x):
-    """Gradients (4, 3) of the barycentric functions of tetrahedron ``x`` (4, 3) and its
-    volume: grad N_l = -n_l S_l / (3 V) in FLAC's words (Gauss theorem)."""
-    edges = (x[1:] - x[0]).T
-    inv = np.linalg.inv(edges)
-    return np.vstack([-inv.sum(axis=0), inv]), abs(np.linalg.det(edges)) / 6.0
+    """Gradients (ne, 4, 3) [1/m] of the barycentric functions of tetrahedra ``x``
+    (ne, 4, 3) and their volumes (ne,): grad N_l = -n_l S_l / (3 V) in FLAC's words."""
+    edges = np.transpose(x[:, 1:] - x[:, :1], (0, 2, 1))  # columns x1-x0, x2-x0, x3-x0
+    det = np.linalg.det(edges)
+    if not np.all(np.abs(det) > 0):
+        raise ParameterError("a tetrahedron has zero volume")
+    inv = np.linalg.inv(edges)  # rows: gradients of the barycentric coordinates 1..3
+    return np.concatenate([-inv.sum(axis=1, keepdims=True), inv], axis=1), np.abs(det) / 6.0
+
+
+def _tet_matrices(corners, lam, mu):
+    grads, volume = _tet_gradients(corners)
+    return _stiffness_from_gradients(grads[:, None], volume[:, None], lam, mu), volume
 
 
 def _flac_overlays(signs):
@@ -107,36 +121,53 @@ def _flac_overlays(signs):
     return overlays
 
 
-def _flac_zone_matrix(corners, lam, mu):
-    """The FLAC-style zone operator as a 24 x 24 matrix: two overlays of five constant-strain
-    tetrahedra, mixed discretisation (each tetrahedron's volumetric strain replaced by the
-    volume-weighted mean of its overlay), sigma = K_b eps_v I + 2 mu dev(eps), nodal forces
-    -V sigma grad N, each overlay weighted 1/2 (reference/far_field.md, 6)."""
-    lo, hi = corners.min(axis=0), corners.max(axis=0)
-    signs = np.sign(corners - 0.5 * (lo + hi))
+def _by_corner_order(corners):
+    """Groups of zones whose corners come in the same order, as (member indices, the
+    overlays of that order): the tetrahedra of a zone follow from its corner signs."""
+    _, _, signs = _box_geometry(corners)
+    orders, which = np.unique(signs.reshape(len(signs), -1), axis=0, return_inverse=True)
+    which = which.ravel()
+    return [(np.flatnonzero(which == k), _flac_overlays(order.reshape(8, 3)))
+            for k, order in enumerate(orders)]
+
+
+def _flac_zone_matrices(corners, lam, mu):
+    """The FLAC-style zone operator as 24 x 24 matrices (ne, 24, 24): two overlays of five
+    constant-strain tetrahedra, mixed discretisation (each tetrahedron's volumetric strain
+    replaced by the volume-weighted mean of its overlay), sigma = K_b eps_v I + 2 mu dev(eps),
+    nodal forces -V sigma grad N, each overlay weighted 1/2 (reference/far_field.md, 6).
+
+    Per tetrahedron (gradients g_a, volume V) the block of nodes a, b, components i, c is
+    V mu [delta_ic g_a.g_b / 2 + g_ac g_bi / 2 - g_ai g_bc / 3] (the deviatoric part), and
+    node a against every zone dof (n, c) gets V K_b g_ai div_nc / 2 (the overlay's mean
+    volumetric strain)."""
     bulk = lam + 2.0 * mu / 3.0
-    k = np.zeros((24, 24))
-    for tets in _flac_overlays(signs):
-        geo = [_tet_gradients(corners[t]) for t in tets]
-        vol = np.array([v for _, v in geo])
-        # volumetric strain of each tet as a row over the 24 zone dofs
-        div = np.zeros((len(tets), 24))
-        for m, (t, (g, _)) in enumerate(zip(tets, geo)):
-            for l, node in enumerate(t):
-                div[m, 3 * node:3 * node + 3] = g[l]
-        mean_div = vol @ div / vol.sum()
-        for m, (t, (g, v)) in enumerate(zip(tets, geo)):
-            grad = np.zeros((3, 3, 24))  # d u_i / d x_j as rows over the zone dofs
-            for l, node in enumerate(t):
-                for i in range(3):
-                    grad[i, :, 3 * node + i] = g[l]
-            eps = 0.5 * (grad + grad.transpose(1, 0, 2))
-            dev = eps - np.eye(3)[:, :, None] * np.trace(eps)[None, None, :] / 3.0
-            sigma = bulk * np.eye(3)[:, :, None] * mean_div[None, None, :] + 2.0 * mu * dev
-            for l, node in enumerate(t):
-                # force on node l: -V sigma . grad N_l, so K = +V grad N_l . sigma (per dof)
-                k[3 * node:3 * node + 3] += 0.5 * v * np.einsum("ijc,j->ic", sigma, g[l])
-    return k, float(np.prod(hi - lo))
+    eye = np.eye(3)
+    k = np.zeros((len(corners), 8, 3, 8, 3))
+    for members, overlays in _by_corner_order(corners):
+        x = corners[members]
+        kz = np.zeros((len(members), 8, 3, 8, 3))
+        for tets in overlays:
+            geo = [_tet_gradients(x[:, t]) for t in tets]  # each (m, 4, 3), (m,)
+            vol = np.stack([v for _, v in geo], axis=1)  # (m, 5)
+            div = np.zeros((len(members), 8, 3))  # the overlay's mean divergence per dof
+            for t, (g, v) in zip(tets, geo):
+                div[:, t] += v[:, None, None] * g
+            div /= vol.sum(axis=1)[:, None, None]
+            for t, (g, v) in zip(tets, geo):
+                dot = np.einsum("eak,ebk->eab", g, g)
+                dev = (0.5 * dot[:, :, None, :, None] * eye[None, None, :, None, :]
+                       + 0.5 * np.einsum("eac,ebi->eaibc", g, g)
+                       - np.einsum("eai,ebc->eaibc", g, g) / 3.0)
+                dev *= (mu * v)[:, None, None, None, None]
+                for a in range(4):
+                    for b in range(4):
+                        kz[:, t[a], :, t[b], :] += dev[:, a, :, b, :]
+                    kz[:, t[a]] += (0.5 * bulk * v[:, None, None, None] * g[:, a, :, None, None]
+                                    * div[:, None, :, :])
+        k[members] = kz
+    return k.reshape(len(corners), 24, 24), np.prod(corners.max(axis=1) - corners.min(axis=1),
+                                                     axis=1)
 
 
 @dataclass
@@ -185,34 +216,30 @@ class Discretisation(ABC):
     name: str = ""
 
     @abstractmethod
-    def element_matrix(self, corners: np.ndarray, lam: float, mu: float):
-        """(K_e (3 nn, 3 nn) [N/m], volume [m3]) of the element with ``corners`` (nn, 3) [m]
-        for the Lame constants ``lam`` and ``mu`` [Pa]."""
+    def element_matrices(self, corners: np.ndarray, lam: float, mu: float):
+        """(K_e (ne, 3 nn, 3 nn) [N/m], volumes (ne,) [m3]) of the elements with ``corners``
+        (ne, nn, 3) [m] for the Lame constants ``lam`` and ``mu`` [Pa], all at once."""
 
     @abstractmethod
-    def quadrature(self, corners: np.ndarray, group: np.ndarray):
+    def quadrature(self, corners: np.ndarray):
         """Points (ne, q, 3) [m], weights (ne, q) [m3] and shape-function gradients
-        (ne, q, nn, 3) [1/m] of every element (``corners`` (ne, nn, 3); ``group`` the shape
-        of each, as :class:`ElementOperator` keeps it): int_e B^T sigma dV = sum_q w B^T
-        sigma(x_q)."""
+        (ne, q, nn, 3) [1/m] of every element (``corners`` (ne, nn, 3)):
+        int_e B^T sigma dV = sum_q w B^T sigma(x_q)."""
 
     def operator(self, mesh, material: ElasticMaterial) -> "ElementOperator":
         """The element operator of the scikit-fem ``mesh`` for ``material``: one matrix per
-        element shape."""
+        element shape, the shapes' matrices built in one vectorised call."""
         lam, mu = material.lame_lambda, material.shear_modulus
         t = mesh.t.T.astype(np.int64)  # (ne, nn)
         corners = mesh.p.T[t]  # (ne, nn, 3)
         relative = corners - corners[:, :1, :]
         scale = float(np.abs(relative).max()) or 1.0
         key = np.round(relative.reshape(len(t), -1) / scale, 9)
-        shapes, group = np.unique(key, axis=0, return_inverse=True)
-        first = np.array([np.flatnonzero(group == g)[0] for g in range(len(shapes))])
-        made = [self.element_matrix(corners[e], lam, mu) for e in first]
-        matrices = np.stack([m for m, _ in made])
-        volumes = np.array([v for _, v in made])[group]
+        _, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        matrices, volumes = self.element_matrices(corners[first], lam, mu)
         dofs = (3 * t[:, :, None] + np.arange(3)).reshape(len(t), -1)
-        return ElementOperator(dofs, group.astype(np.int64).ravel(), matrices, volumes,
-                               3 * mesh.p.shape[1])
+        group = group.astype(np.int64).ravel()
+        return ElementOperator(dofs, group, matrices, volumes[group], 3 * mesh.p.shape[1])
 
 
 class Elements(Discretisation):
@@ -221,34 +248,34 @@ class Elements(Discretisation):
 
     name = "fe"
 
-    def element_matrix(self, corners, lam, mu):
-        if corners.shape[0] == 8:
-            return _hex_matrix(corners, lam, mu)
-        if corners.shape[0] == 4:
-            return _tet_matrix(corners, lam, mu)
-        raise ParameterError(f"elements with {corners.shape[0]} nodes are not supported "
+    def element_matrices(self, corners, lam, mu):
+        if corners.shape[1] == 8:
+            return _hex_matrices(corners, lam, mu)
+        if corners.shape[1] == 4:
+            return _tet_matrices(corners, lam, mu)
+        raise ParameterError(f"elements with {corners.shape[1]} nodes are not supported "
                              "(hex8, tet4)")
 
-    def quadrature(self, corners, group):
+    def quadrature(self, corners):
         if corners.shape[1] == 4:
-            return _tet_quadrature(corners, False, group)
+            return _tet_quadrature(corners, zones=False)
         return _hex_quadrature(corners)
 
 
 class FlacZones(Discretisation):
     """The FLAC-style zones of the source paper's finite-difference far field: each
     hexahedral zone two overlays of five constant-strain tetrahedra with mixed
-    discretisation (:func:`_flac_zone_matrix`)."""
+    discretisation (:func:`_flac_zone_matrices`)."""
 
     name = "fd"
 
-    def element_matrix(self, corners, lam, mu):
-        if corners.shape[0] != 8:
+    def element_matrices(self, corners, lam, mu):
+        if corners.shape[1] != 8:
             raise ParameterError("the FD zone operator needs hexahedral zones (kind='hex')")
-        return _flac_zone_matrix(corners, lam, mu)
+        return _flac_zone_matrices(corners, lam, mu)
 
-    def quadrature(self, corners, group):
-        return _tet_quadrature(corners, True, group)
+    def quadrature(self, corners):
+        return _tet_quadrature(corners, zones=True)
 
 
 def element_operator(mesh, material: ElasticMaterial,
@@ -264,43 +291,30 @@ def element_operator(mesh, material: ElasticMaterial,
 
 def _hex_quadrature(corners):
     """2 x 2 x 2 Gauss points of every axis-aligned box (exact for a linear stress)."""
-    lo, hi = corners.min(axis=1), corners.max(axis=1)
-    half = 0.5 * (hi - lo)
-    centre = 0.5 * (lo + hi)
-    signs = np.sign(corners - centre[:, None, :])  # (ne, 8, 3)
-    xi = np.array([[a, b, c] for a in _GAUSS for b in _GAUSS for c in _GAUSS])  # (8, 3)
-    points = centre[:, None, :] + xi[None] * half[:, None, :]
-    factors = 1.0 + signs[:, None, :, :] * xi[None, :, None, :]  # (ne, q, a, k)
-    grads = np.empty(factors.shape)
-    for k in range(3):
-        o = [l for l in range(3) if l != k]
-        grads[..., k] = 0.125 * signs[:, None, :, k] * factors[..., o[0]] * factors[..., o[1]] / half[:, None, None, k]
+    centre, half, signs = _box_geometry(corners)
+    points = centre[:, None, :] + _gauss_points()[None] * half[:, None, :]
     weights = np.repeat(np.prod(half, axis=1)[:, None], 8, axis=1)
-    return points, weights, grads
+    return points, weights, _box_gradients(signs, half)
 
 
-def _tet_quadrature(corners, zones: bool, group):
+def _tet_quadrature(corners, zones: bool):
     """Centroid rule over tetrahedra: the tets themselves (tet4), or the two overlays of five
-    tets of each FD zone, each overlay weighted 1/2. Elements of one shape (``group``) share
-    their tetrahedra, volumes and gradients."""
+    tets of each FD zone (which follow from its corner order), each overlay weighted 1/2."""
     ne, nn = corners.shape[:2]
-    q = 10 if zones else 1
-    points = np.empty((ne, q, 3))
-    weights = np.empty((ne, q))
-    grads = np.zeros((ne, q, nn, 3))
-    for g in np.unique(group):
-        members = np.flatnonzero(group == g)
-        c0 = corners[members[0]]
-        if zones:
-            signs = np.sign(c0 - 0.5 * (c0.min(axis=0) + c0.max(axis=0)))
-            tets, share = [t for overlay in _flac_overlays(signs) for t in overlay], 0.5
-        else:
-            tets, share = [list(range(4))], 1.0
+    if not zones:
+        grads, volume = _tet_gradients(corners)
+        return corners.mean(axis=1)[:, None], volume[:, None], grads[:, None]
+    points = np.empty((ne, 10, 3))
+    weights = np.empty((ne, 10))
+    grads = np.zeros((ne, 10, nn, 3))
+    for members, overlays in _by_corner_order(corners):
+        tets = [t for overlay in overlays for t in overlay]
         for m, tet in enumerate(tets):
-            grad, volume = _tet_gradients(c0[tet])
-            points[members, m] = corners[members][:, tet].mean(axis=1)
-            weights[members, m] = share * volume
-            grads[np.ix_(members, [m], tet)] = grad
+            x = corners[members][:, tet]
+            grad, volume = _tet_gradients(x)
+            points[members, m] = x.mean(axis=1)
+            weights[members, m] = 0.5 * volume
+            grads[members[:, None], m, np.array(tet)[None, :]] = grad
     return points, weights, grads
 
 
@@ -311,6 +325,19 @@ def lumped_mass(mesh, density: float, volumes: np.ndarray) -> np.ndarray:
     share = np.repeat(density * volumes / t.shape[0], t.shape[0])
     node_mass = np.bincount(t.T.ravel(), share, minlength=mesh.p.shape[1])
     return np.repeat(node_mass, 3)
+
+
+def element_bound_time_step(operator: ElementOperator, density: float) -> float:
+    """A lower bound of the stable step [s], element by element: omega_max^2 of the lumped
+    mesh is at most the largest omega_e^2 = lambda_max(K_e) / (rho V_e / n_nodes) of its
+    elements (Irons' element eigenvalue theorem; Hughes 1987, The Finite Element Method, Ch. 9).
+    On uniform hexahedra it is 20 % below the exact step, and costs one small eigenvalue
+    problem per element shape."""
+    nodes = operator.dofs.shape[1] // 3
+    shape_volume = np.zeros(len(operator.matrices))
+    shape_volume[operator.group] = operator.volumes
+    lam = np.linalg.eigvalsh(operator.matrices)[:, -1]
+    return 2.0 / math.sqrt(float(np.max(lam * nodes / (density * shape_volume))))
 
 
 def stable_time_step(stiffness: sp.spmatrix, mass: np.ndarray) -> float:

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..roles import FarField, FarFieldEnergy, InterfaceLoads, InterfaceSurface
+from ..roles import FarField, FarFieldEnergy, InterfaceSurface, NodalLoads
 from .mesh import FarFieldMesh
 
 
@@ -39,7 +39,7 @@ class RigidFarField(FarField):
     def node_displacement(self) -> np.ndarray:
         return self._rest
 
-    def advance(self, dt: float, loads: InterfaceLoads) -> float:
+    def advance(self, dt: float, loads: NodalLoads) -> float:
         """Nothing moves, so the loads do no work."""
         return 0.0
 

@@ -15,22 +15,38 @@ conserves exactly::
     kinetic = 1/2 m v_n+1/2^2,   strain = 1/2 (K u_n) . u_n+1,
     dashpot += dt c vbar^2,      work += dt f_ext . vbar,      vbar = (v_n-1/2 + v_n+1/2)/2
 
-so kinetic + strain + dashpot - work stays at its initial value to round-off.
+so kinetic + strain + dashpot - work stays at its initial value to round-off. Prescribed
+motions and tied patches (:mod:`rockimpact.farfield.conditions`) set the velocity of their
+dofs after the update; the force that takes, f_c = [(m + dt/2 c) v_n+1/2 - (m - dt/2 c)
+v_n-1/2] / dt - r, does the work dt f_c . vbar, booked with the loads'.
+
+On its own, with a plain box (:func:`~rockimpact.farfield.mesh.build_box_mesh`), it is a
+small elastodynamics code: named constant nodal loads, per-step :class:`NodalLoads`,
+rollers, prescribed motions, tied patches, dashpots or mass-proportional damping, and a
+direct static solve for settlements (:meth:`ElasticFE.solve_static`).
 """
 
 from __future__ import annotations
 
-import numpy as np
+import contextlib
 
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .. import parallel
 from ..errors import NonFiniteError, ParameterError, TimeStepError, check_positive
 from ..materials import ElasticMaterial
-from ..roles import Absorber, FarField, FarFieldEnergy, InterfaceLoads, InterfaceSurface
+from ..roles import Absorber, FarField, FarFieldEnergy, InterfaceSurface, NodalLoads
 from . import kernels as numba_kernels
 from . import reference as numpy_kernels
+from .conditions import Condition, PrescribedDisplacement, TiedPatch
 from .mesh import FarFieldMesh
-from .operators import Discretisation, Elements, FlacZones, lumped_mass, stable_time_step
+from .operators import (Discretisation, Elements, FlacZones, element_bound_time_step,
+                        lumped_mass, stable_time_step)
 
 BACKENDS = {"numba": numba_kernels, "numpy": numpy_kernels}
+SERIAL_BELOW = 2000  # elements: a smaller model's step runs on one thread (parallel.py)
 
 
 class ElasticFE(FarField):
@@ -52,9 +68,10 @@ class ElasticFE(FarField):
 
     Notes
     -----
-    Between stages a scene changes it only through :meth:`fix`, :meth:`fix_dofs`,
-    :meth:`release`, :meth:`set_static_load`, :meth:`add_static_load` and
-    :meth:`set_damping`.
+    Its state changes only through :meth:`fix`, :meth:`fix_dofs`, :meth:`roller`,
+    :meth:`release`, :meth:`constrain`, :meth:`set_static_load`, :meth:`add_static_load`,
+    :meth:`set_load`, :meth:`remove_load`, :meth:`set_damping`, :meth:`solve_static` and
+    the steps.
     """
 
     default_discretisation = Elements
@@ -75,7 +92,11 @@ class ElasticFE(FarField):
         self._fixed = np.zeros(n, dtype=bool)
         self.u = np.zeros(n)
         self.v = np.zeros(n)
+        self._loads: dict[str, np.ndarray] = {}
         self._f_static = np.zeros(n)
+        self.conditions: list[Condition] = []
+        self._constrained = np.zeros(n, dtype=bool)
+        self._f_constraint = np.zeros(n)
         self.set_damping(absorber)
         self.time = 0.0
         self.steps = 0
@@ -87,6 +108,7 @@ class ElasticFE(FarField):
         self.dashpot_energy = 0.0
         self.external_work = 0.0
         self._dt_stable = None
+        self._dt_bound = None
 
     # ---------------------------------------------------------------- set-up
     @property
@@ -106,6 +128,36 @@ class ElasticFE(FarField):
         """Fix the degrees of freedom ``dofs`` (their velocity stays 0)."""
         self._fixed[np.asarray(dofs, dtype=np.int64)] = True
 
+    def roller(self, name: str) -> None:
+        """A roller on the axis-aligned boundary ``name``: its nodes keep their normal
+        component (a symmetry plane, a smooth rigid wall), slide freely along it."""
+        normals = self.mesh.facet_normals(name)
+        axis = np.argmax(np.abs(normals), axis=1)
+        if not np.allclose(np.abs(normals).max(axis=1), 1.0, atol=1e-9):
+            raise ParameterError(f"a roller needs an axis-aligned face; {name!r} is not")
+        faces = self.mesh.mesh.facets[:, self.mesh.boundaries[name]]  # (nodes per face, k)
+        self.fix_dofs((3 * faces + axis[None, :]).ravel())
+
+    def constrain(self, condition: Condition) -> Condition:
+        """Impose ``condition`` (a prescribed velocity or displacement, a tied patch) from
+        the next step on; returns it. Conditions act after the fixed dofs, in order."""
+        if not isinstance(condition, Condition):
+            raise ParameterError(f"constrain() takes a Condition (PrescribedVelocity, "
+                                 f"PrescribedDisplacement, TiedPatch), got {condition!r}")
+        if condition.dofs.max() >= self.n_dofs:
+            raise ParameterError(f"a condition names dof {int(condition.dofs.max())}; the far "
+                                 f"field has {self.n_dofs}")
+        self.conditions.append(condition)
+        self._constrained[condition.dofs] = True
+        return condition
+
+    def constraint_forces(self) -> np.ndarray:
+        """The forces (3 nn,) [N] the conditions exerted on their dofs in the last step
+        (e.g. the load a prescribed footing settlement takes; 0 elsewhere)."""
+        view = self._f_constraint.view()
+        view.flags.writeable = False
+        return view
+
     def fixed_dofs(self) -> np.ndarray:
         """The fixed dofs as a read-only mask (3 nn,)."""
         view = self._fixed.view()
@@ -120,16 +172,46 @@ class ElasticFE(FarField):
         freed &= ~self._fixed
         return freed
 
+    def set_load(self, name: str, nodes, force) -> None:
+        """The constant load ``name``: ``force`` [N] on each of ``nodes``, a (3,) vector for
+        all or one (k, 3) row per node (it replaces a load of that name)."""
+        nodes = np.asarray(nodes, dtype=np.int64).ravel()
+        force = np.asarray(force, dtype=np.float64)
+        if force.shape not in ((3,), (len(nodes), 3)) or not np.isfinite(force).all():
+            raise ParameterError(f"load {name!r}: force must be finite, of shape (3,) or "
+                                 f"({len(nodes)}, 3) [N], got shape {force.shape}")
+        if nodes.size and (nodes.min() < 0 or nodes.max() >= self.n_dofs // 3):
+            raise ParameterError(f"load {name!r}: nodes must be in [0, {self.n_dofs // 3})")
+        f = np.zeros((self.n_dofs // 3, 3))
+        np.add.at(f, nodes, np.broadcast_to(force, (len(nodes), 3)))
+        self._set_named(name, f.ravel())
+
+    def remove_load(self, name: str) -> None:
+        """Remove the constant load ``name``."""
+        if name not in self._loads:
+            raise ParameterError(f"no load named {name!r}; loads: {sorted(self._loads)}")
+        del self._loads[name]
+        self._f_static = sum(self._loads.values(), np.zeros(self.n_dofs))
+
+    def loads(self) -> dict:
+        """The constant loads by name, each per dof (3 nn,) [N] (read-only copies)."""
+        return {k: v.copy() for k, v in self._loads.items()}
+
     def set_static_load(self, f: np.ndarray) -> None:
-        """Replace the constant nodal load per dof (3 nn,) [N]."""
-        f = np.asarray(f, dtype=np.float64)
-        if f.shape != (self.n_dofs,) or not np.isfinite(f).all():
-            raise ParameterError(f"a static load must be finite with shape ({self.n_dofs},) [N]")
-        self._f_static = f.copy()
+        """Replace the constant load ``"static"`` per dof (3 nn,) [N] (the staged start's
+        gravity, initial stress and reactions)."""
+        self._set_named("static", f)
 
     def add_static_load(self, f: np.ndarray) -> None:
-        """Add a constant nodal load per dof (3 nn,) [N]."""
-        self.set_static_load(self._f_static + f)
+        """Add to the constant load ``"static"`` per dof (3 nn,) [N]."""
+        self.set_static_load(self._loads.get("static", 0.0) + np.asarray(f, dtype=float))
+
+    def _set_named(self, name, f):
+        f = np.asarray(f, dtype=np.float64)
+        if f.shape != (self.n_dofs,) or not np.isfinite(f).all():
+            raise ParameterError(f"load {name!r} must be finite with shape ({self.n_dofs},) [N]")
+        self._loads[name] = f.copy()
+        self._f_static = sum(self._loads.values(), np.zeros(self.n_dofs))
 
     def set_damping(self, absorber: Absorber | None) -> None:
         """Take the dashpots of ``absorber`` (or none) in place of the present ones."""
@@ -138,14 +220,23 @@ class ElasticFE(FarField):
                         absorber.coefficients(self.mesh, self.material, self.mass))
 
     def reactions(self) -> np.ndarray:
-        """The reactions the fixed dofs carry now, K u - f_static there (0 elsewhere) [N]."""
+        """The reactions the fixed dofs carry now, K u - f_static there (0 elsewhere) [N],
+        f_static the sum of the constant loads."""
         return np.where(self._fixed, self.internal_force() - self._f_static, 0.0)
 
     def stable_time_step(self) -> float:
-        """2 / omega_max of the undamped operator [s] (computed once)."""
+        """2 / omega_max of the undamped operator [s], by an eigenvalue solve (computed
+        once: 0.5 s on the paper's 19,968 hexahedra, tens of seconds on 10^5)."""
         if self._dt_stable is None:
             self._dt_stable = stable_time_step(self.stiffness, self.mass)
         return self._dt_stable
+
+    def stable_time_step_bound(self) -> float:
+        """The element-by-element lower bound of :meth:`stable_time_step` [s] (no global
+        solve; 20 % below it on uniform hexahedra)."""
+        if self._dt_bound is None:
+            self._dt_bound = element_bound_time_step(self.operator, self.material.density)
+        return self._dt_bound
 
     def interface(self, boundary: str = "interface") -> InterfaceSurface:
         """The faces of ``boundary`` as triangles facing the grains, where they are now."""
@@ -154,26 +245,32 @@ class ElasticFE(FarField):
     # ---------------------------------------------------------------- stepping
     def internal_force(self, u: np.ndarray | None = None) -> np.ndarray:
         """K u [N] (of the current displacement by default)."""
-        op = self.operator
         out = np.empty(self.n_dofs)
-        self.kernels.internal_force(self.u if u is None else u, op.dofs, op.group, op.matrices,
-                                    self._t_offsets, self._t_slots, self._fe, out)
+        self._internal_force(self.u if u is None else u, out)
         return out
 
-    def advance(self, dt: float, loads: InterfaceLoads | None = None) -> float:
+    def _internal_force(self, u, out):
+        op = self.operator
+        # a few hundred elements cost less than waking a second thread
+        small = len(op.dofs) < SERIAL_BELOW
+        with parallel.at_most(1) if small else contextlib.nullcontext():
+            self.kernels.internal_force(u, op.dofs, op.group, op.matrices, self._t_offsets,
+                                        self._t_slots, self._fe, out)
+
+    def advance(self, dt: float, loads: NodalLoads | None = None) -> float:
         """One central-difference step of ``dt`` [s] under the nodal ``loads`` [N]; returns
         their work dt F . vbar [J]."""
         f_ext = self._f_static.copy()
         loaded = loads is not None and loads.node_ids.size
         if loaded:
             np.add.at(f_ext.reshape(-1, 3), loads.node_ids, loads.forces)
-        op = self.operator
-        self.kernels.internal_force(self.u, op.dofs, op.group, op.matrices, self._t_offsets,
-                                    self._t_slots, self._fe, self._f_int)
+        self._internal_force(self.u, self._f_int)
         v_old = self.v
         half = 0.5 * dt * self.damping
         v = ((self.mass - half) * v_old + dt * (f_ext - self._f_int)) / (self.mass + half)
         v[self._fixed] = 0.0
+        if self.conditions:
+            self._impose_conditions(v, v_old, f_ext, dt, half)
         u_old_force = self._f_int
         self.u += dt * v
         self.v = v
@@ -189,11 +286,79 @@ class ElasticFE(FarField):
         self._strain = 0.5 * float(np.sum(u_old_force * self.u))
         self.dashpot_energy += dt * float(np.sum(self.damping * vbar * vbar))
         self.external_work += dt * float(np.sum(f_ext * vbar))
+        if self.conditions:
+            self.external_work += dt * float(np.sum(self._f_constraint * vbar))
         self.time += dt
         self.steps += 1
         if not loaded:
             return 0.0
         return dt * float(np.sum(loads.forces * vbar.reshape(-1, 3)[loads.node_ids]))
+
+    def _impose_conditions(self, v, v_old, f_ext, dt, half):
+        """Set the conditions' velocities and the forces that took (on their dofs only)."""
+        inertia = self.mass + half
+        for condition in self.conditions:
+            condition.impose(v, self.u, inertia, self.time, dt)
+        c = self._constrained
+        self._f_constraint[...] = 0.0
+        self._f_constraint[c] = ((inertia[c] * v[c] - (self.mass[c] - half[c]) * v_old[c]) / dt
+                                 - (f_ext[c] - self._f_int[c]))
+
+    def solve_static(self) -> np.ndarray:
+        """Static equilibrium K u = f under the constant loads, by a sparse direct solve:
+        fixed dofs keep their displacement, prescribed displacements take their value at
+        the present time, tied patches move as one. Sets u (v = 0) and restarts the energy
+        ledger from that state; returns the displacement (nn, 3) [m].
+
+        A prescribed velocity has no static meaning and is refused, as is a far field that
+        its supports do not hold (a rigid-body motion left free)."""
+        if any(not c.static for c in self.conditions):
+            raise ParameterError("solve_static: a prescribed velocity has no static meaning; "
+                                 "prescribe a displacement instead")
+        u, known, t = self._static_reduction()
+        rhs = t.T @ (self._f_static - self.stiffness @ np.where(known, u, 0.0))
+        reduced = (t.T @ self.stiffness @ t).tocsc()
+        with np.errstate(all="ignore"):
+            try:
+                q = spla.splu(reduced).solve(rhs)
+            except RuntimeError as exc:  # exactly singular
+                raise ParameterError(f"solve_static: the far field is not held ({exc}); fix "
+                                     "or roller enough faces") from None
+        residual = np.linalg.norm(reduced @ q - rhs)
+        if not np.isfinite(q).all() or residual > 1e-8 * max(np.linalg.norm(rhs), 1e-300):
+            raise ParameterError("solve_static: the far field is not held (a rigid-body "
+                                 "motion is free); fix or roller enough faces")
+        self.u = np.where(known, u, t @ q)
+        self.v = np.zeros(self.n_dofs)
+        self._kinetic = 0.0
+        self._strain = 0.5 * float(np.sum(self.internal_force() * self.u))
+        self.dashpot_energy = self.external_work = 0.0
+        return self.node_displacement()
+
+    def _static_reduction(self):
+        """(u, known, T): the displacement with the fixed and prescribed dofs set, the mask
+        of those dofs, and the map T (n_dofs x n_unknowns) from the unknowns, one per free
+        dof and one per tied group, to the other dofs: u = u_known + T q."""
+        u = self.u.copy()
+        known = self._fixed.copy()
+        for c in self.conditions:
+            if isinstance(c, PrescribedDisplacement):
+                u[c.dofs] = c.target(self.time)
+                known[c.dofs] = True
+        index = np.full(self.n_dofs, -1, dtype=np.int64)
+        free = np.flatnonzero(~known)
+        index[free] = np.arange(len(free))
+        n = len(free)
+        for c in self.conditions:
+            if isinstance(c, TiedPatch):
+                for group in c.groups:
+                    index[group[~known[group]]] = n
+                    n += 1
+        kept = np.flatnonzero(index >= 0)
+        col = np.unique(index[kept], return_inverse=True)[1].ravel()  # no gaps
+        t = sp.csr_matrix((np.ones(len(kept)), (kept, col)),
+                          shape=(self.n_dofs, int(col.max(initial=-1)) + 1))
+        return u, known, t
 
     def run(self, dt: float, steps: int, loads=None) -> None:
         """``steps`` steps of ``dt`` [s]; ``loads(fe)`` may return the loads of each step.
@@ -201,7 +366,7 @@ class ElasticFE(FarField):
         A step above the stable one raises :class:`TimeStepError`.
         """
         check_positive("dt", dt, "s")
-        if dt > self.stable_time_step():
+        if dt > self.stable_time_step_bound() and dt > self.stable_time_step():
             raise TimeStepError(f"dt = {dt:.4g} s exceeds the far field's stable step "
                                 f"{self.stable_time_step():.4g} s")
         for _ in range(steps):

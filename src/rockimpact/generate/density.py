@@ -165,3 +165,21 @@ def friction_for_dr(template: Pluviation, seed: int, dr: float, tolerance: float
         raise ParameterError(f"Dr = {dr:g} (e = {target:.4g}, with e_min = {bounds.e_min:.4g} "
                              f"and e_max = {bounds.e_max:.4g}) cannot be reached: {err}") from None
     return search.friction, bounds, search
+
+
+def cached_friction_for_dr(template: Pluviation, seed: int, dr: float,
+                           tolerance: float = 0.01):
+    """(mu0, bounds) of :func:`friction_for_dr`, the search kept in the cache: a second
+    request for the same specimen, seed and Dr reads it in well under a second."""
+    from ..io.packings import cached_json
+
+    check_range("dr", dr, 0.0, 1.0, "-")
+    parameters = {"dr_of": replace(specimen(template), friction=0.0).parameters(),
+                  "dr": float(dr), "tolerance": float(tolerance)}
+
+    def search():
+        friction, _, found = friction_for_dr(template, seed, dr, tolerance)
+        return {"friction": friction, "evaluations": found.evaluations}
+
+    friction = cached_json("dr", parameters, seed, search)["friction"]
+    return friction, cached_bounds(template, seed)

@@ -205,6 +205,15 @@ class Pluviation(Generator):
         out["size"] = [float(v) for v in self.size]
         return out
 
+    def estimate(self, seed: int) -> tuple[int, float]:
+        """(grains, seconds): how many grains :meth:`generate` rains for ``seed``, and roughly
+        how long it takes on two cores, t ~ N (4 ms + N 60 ns) (fitted to 12,751 grains in
+        61 s and 140,806 in 29 min on a 2-vCPU AMD EPYC, 2026-12; the deeper the box, the
+        longer each grain falls)."""
+        lx, ly, lz = (float(v) for v in self.size)
+        n = len(self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, np.random.default_rng(seed)))
+        return n, n * (4e-3 + 6e-8 * n)
+
     def generate(self, seed: int, progress: bool = False):
         """(ParticleState, PluviationReport) for random ``seed``."""
         start = _time.perf_counter()

@@ -83,6 +83,11 @@ def _set_aside(path: Path, error: Exception) -> None:
                   UnreadableCacheWarning, stacklevel=3)
 
 
+def is_cached(generator, seed: int) -> bool:
+    """Whether the packing of ``generator`` and ``seed`` is in the cache."""
+    return (cache_folder() / f"{cache_key(generator.parameters(), seed)}.h5").exists()
+
+
 def cached_packing(generator, seed: int, progress: bool = False):
     """The packing of ``generator.generate(seed)``, from the cache when it is there.
 

@@ -2,29 +2,63 @@
 
 Layout::
 
-    /attrs: rockimpact_version, numpy_version, numba_version, created, seed, scene (JSON)
+    /attrs: rockimpact_version, git_commit, python_version, numpy_version, scipy_version,
+            numba_version, cpu (Numba's target: a packing depends on it), created, seed,
+            scene (JSON, SI), scene_units (JSON), scene_file (the scene.toml written
+            beside it, theta0 in degrees: ImpactScene.from_dict(tomllib.loads(...)))
     /<table>/<column>   1-D datasets, attribute "unit"
-    /summary            attributes: the run's summary numbers
+    /summary            attributes: the run's summary numbers; its attribute "units" (JSON)
+                        gives the unit of each
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import json
+import platform
+import subprocess
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 
-def _versions() -> dict:
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    """The commit of the rockimpact checkout that runs ("+dirty" if it has uncommitted
+    changes), or "unknown" for an installed copy."""
+    here = Path(__file__).resolve().parent
+    try:
+        def git(*args):
+            return subprocess.run(["git", "-C", str(here), *args], capture_output=True,
+                                  text=True, timeout=10, check=True).stdout.strip()
+
+        commit = git("rev-parse", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return commit + ("+dirty" if dirty else "")
+
+
+def provenance() -> dict:
+    """What made a result: versions, the commit, the Python and the CPU the kernels were
+    compiled for."""
     import numba
     import scipy
 
     from .. import __version__
 
-    return {"rockimpact_version": __version__, "numpy_version": np.__version__,
-            "scipy_version": scipy.__version__, "numba_version": numba.__version__}
+    try:
+        import llvmlite.binding as llvm
+
+        cpu = numba.config.CPU_NAME or llvm.get_host_cpu_name()
+    except (ImportError, AttributeError):
+        cpu = "unknown"
+    return {"rockimpact_version": __version__, "git_commit": git_commit(),
+            "python_version": platform.python_version(), "numpy_version": np.__version__,
+            "scipy_version": scipy.__version__, "numba_version": numba.__version__,
+            "cpu": f"{platform.machine()} {cpu}"}
 
 
 def output_folder(path, results: tuple[str, ...], overwrite: bool = False,
@@ -52,16 +86,21 @@ def output_folder(path, results: tuple[str, ...], overwrite: bool = False,
 
 
 def write_results(path, tables: dict, scene: dict, seed: int | None = None,
-                  summary: dict | None = None) -> Path:
-    """Write ``tables`` ({name: Table}) with the ``scene`` (a JSON-able dict), ``seed`` and
-    ``summary`` (numbers) into the HDF5 file ``path``; returns the path."""
+                  summary: dict | None = None, scene_units: dict | None = None,
+                  summary_units: dict | None = None, scene_file: str = "") -> Path:
+    """Write ``tables`` ({name: Table}) with the ``scene`` (a JSON-able dict, its units
+    ``scene_units``, and the text of the scene file that makes it), ``seed`` and ``summary``
+    (numbers, their units ``summary_units``) into the HDF5 file ``path``; returns the
+    path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with h5py.File(path, "w") as f:
-        for k, v in _versions().items():
+        for k, v in provenance().items():
             f.attrs[k] = v
         f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat()
         f.attrs["scene"] = json.dumps(scene, sort_keys=True, default=float)
+        f.attrs["scene_units"] = json.dumps(scene_units or {}, sort_keys=True)
+        f.attrs["scene_file"] = scene_file
         f.attrs["seed"] = -1 if seed is None else int(seed)
         for name, table in tables.items():
             group = f.create_group(name)
@@ -71,6 +110,7 @@ def write_results(path, tables: dict, scene: dict, seed: int | None = None,
         group = f.create_group("summary")
         for k, v in (summary or {}).items():
             group.attrs[k] = v
+        group.attrs["units"] = json.dumps(summary_units or {}, sort_keys=True)
     return path
 
 
@@ -80,7 +120,9 @@ def read_results(path) -> dict:
     with h5py.File(path, "r") as f:
         out["attrs"] = dict(f.attrs)
         out["scene"] = json.loads(f.attrs["scene"])
-        out["summary"] = dict(f["summary"].attrs)
+        out["summary"] = {k: v for k, v in f["summary"].attrs.items() if k != "units"}
+        out["summary_units"] = json.loads(f["summary"].attrs.get("units", "{}"))
+        out["scene_units"] = json.loads(f.attrs.get("scene_units", "{}"))
         for name, group in f.items():
             if name != "summary":
                 out[name] = {c: group[c][()] for c in group}

@@ -77,3 +77,63 @@ def impact_law(velocity_in, spin_in=0.0, slope: float = 0.0,
         res = ImpactOutcome(vel[0], float(res.spin_out[0]), float(res.peak_force[0]),
                             float(res.penetration[0]), float(res.duration[0]), str(res.ended[0]))
     return res
+
+
+#: The columns of :func:`impact_law_table`, with their units (a CSV header reads
+#: "name [unit]"): what trajectory codes (RAMMS::ROCKFALL, Rockyfor3D, PlatRock) take as a
+#: restitution model, normal and tangential to the stratum.
+LAW_COLUMNS = (("speed_in", "m/s"), ("theta_in", "deg"), ("v_n_in", "m/s"), ("v_t_in", "m/s"),
+               ("v_n_out", "m/s"), ("v_t_out", "m/s"), ("r_n", "-"), ("r_t", "-"),
+               ("r_speed", "-"), ("spin_out", "rad/s"), ("peak_force", "N"),
+               ("penetration", "m"), ("duration", "s"), ("ended", ""))
+
+
+def impact_law_table(speeds, thetas_deg, slope: float = 0.0, spin_in: float = 0.0,
+                     model: BIMPAM | None = None) -> list[dict]:
+    """The impact law over incoming ``speeds`` [m/s] and inclinations ``thetas_deg`` from the
+    stratum's normal [deg] (towards down-slope), on a stratum inclined by ``slope`` [rad]:
+    one row per pair with the columns of :data:`LAW_COLUMNS`. n and t are the outward normal
+    and the down-slope tangent; r_n = -v_n,out / v_n,in, r_t = v_t,out / v_t,in (undefined,
+    NaN, for a normal impact), r_speed = ``|v_out| / |v_in|``."""
+    speeds = np.asarray(speeds, dtype=float).ravel()
+    thetas = np.asarray(thetas_deg, dtype=float).ravel()
+    if not (np.isfinite(speeds).all() and (speeds > 0).all()):
+        raise ParameterError(f"speeds must be positive [m/s], got {speeds.tolist()}")
+    if not (np.isfinite(thetas).all() and ((thetas >= 0) & (thetas < 90)).all()):
+        raise ParameterError(f"inclinations must lie in [0, 90) [deg], got {thetas.tolist()}")
+    speed, theta = (a.ravel() for a in np.meshgrid(speeds, np.radians(thetas), indexing="ij"))
+    n_in, t_in = -speed * np.cos(theta), speed * np.sin(theta)  # in the stratum's frame
+    ca, sa = math.cos(slope), math.sin(slope)
+    # global (x, z) of a velocity with normal part n and down-slope part t
+    velocity = np.stack([t_in * ca + n_in * sa, -t_in * sa + n_in * ca], axis=1)
+    out = impact_law(velocity, spin_in, slope, model)
+    vx, vz = out.velocity_out[:, 0], out.velocity_out[:, 1]
+    n_out, t_out = vx * sa + vz * ca, vx * ca - vz * sa
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_t = np.where(t_in != 0, t_out / t_in, np.nan)
+    rows = []
+    for k in range(len(speed)):
+        rows.append({"speed_in": speed[k], "theta_in": math.degrees(theta[k]),
+                     "v_n_in": n_in[k], "v_t_in": t_in[k], "v_n_out": n_out[k],
+                     "v_t_out": t_out[k], "r_n": -n_out[k] / n_in[k], "r_t": r_t[k],
+                     "r_speed": math.hypot(n_out[k], t_out[k]) / speed[k],
+                     "spin_out": out.spin_out[k], "peak_force": out.peak_force[k],
+                     "penetration": out.penetration[k], "duration": out.duration[k],
+                     "ended": str(out.ended[k])})
+    return rows
+
+
+def write_law_csv(rows: list[dict], path):
+    """Write :func:`impact_law_table` rows as CSV, the header naming each column's unit."""
+    import csv
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow([f"{name} [{unit}]" if unit else name for name, unit in LAW_COLUMNS])
+        for r in rows:
+            w.writerow([r[name] if isinstance(r[name], str) else f"{float(r[name]):.6g}"
+                        for name, _ in LAW_COLUMNS])
+    return path

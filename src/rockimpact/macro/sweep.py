@@ -97,12 +97,14 @@ def figures(model: BIMPAM, rows: list[dict], out, plate_modulus: float = 15e6,
     ax[0].fill_between(hh, 0.9 * a_lab, 1.1 * a_lab, color="0.85")
     ax[0].set(xlabel="fall height H [m]", ylabel="a_z,peak [g]")
     ax[0].legend(fontsize=7)
-    ax[1].plot(h, [r["u_z_max"] for r in vertical], "o")
-    ax[1].set(xlabel="fall height H [m]", ylabel="u_z,max [m]")
+    ax[1].plot(h, [r["u_z_max"] * 1e3 for r in vertical], "o")
+    ax[1].set(xlabel="fall height H [m]", ylabel="u_z,max [mm]")
+    fig.suptitle("BIMPAM, vertical impacts (theta0 = 0)")
     paths.append(_save(fig, out / "fig06_peaks_vs_height.png", plt))
 
     # Figs. 10 and 11: histories, trajectory and load path at the reference height
     h_ref = min(heights, key=lambda x: abs(x - reference_height))
+    at = f"BIMPAM, H = {h_ref:g} m (V0 = {math.sqrt(2 * G * h_ref):.2f} m/s)"
     fig10, ax10 = plt.subplots(3, 2, figsize=(9, 8), sharex=True)
     fig11, ax11 = plt.subplots(1, 2, figsize=(9, 3.6))
     for th in thetas:
@@ -110,19 +112,21 @@ def figures(model: BIMPAM, rows: list[dict], out, plate_modulus: float = 15e6,
         t = table["t"] * 1e3
         for k, (col, label, scale) in enumerate((("az", "a_z [g]", 1 / G), ("ax", "a_x [g]", 1 / G),
                                                  ("vz", "v_z [m/s]", 1), ("vx", "v_x [m/s]", 1),
-                                                 ("z", "u_z [m]", -1), ("x", "u_x [m]", 1))):
+                                                 ("z", "u_z [mm]", -1e3), ("x", "u_x [mm]", 1e3))):
             a = ax10[k // 2, k % 2]
             a.plot(t, scale * table[col], label=f"theta0 = {th:g} deg")
             a.set_ylabel(label)
-        ax11[0].plot(table["x"], table["z"], label=f"{th:g} deg")
-        ax11[1].plot(table["V_n"] / 1e3, table["H_t"] / 1e3, label=f"{th:g} deg")
+        ax11[0].plot(table["x"] * 1e3, table["z"] * 1e3, label=f"{th:g} deg")
+        ax11[1].plot(table["H_t"] / 1e3, table["V_n"] / 1e3, label=f"{th:g} deg")
     ax10[2, 0].set_xlabel("t [ms]")
     ax10[2, 1].set_xlabel("t [ms]")
     ax10[0, 0].legend(fontsize=7)
+    fig10.suptitle(at)
     paths.append(_save(fig10, out / "fig10_histories.png", plt))
-    ax11[0].set(xlabel="x [m]", ylabel="z [m]", title="trajectory of the centre")
-    ax11[1].set(xlabel="V [kN]", ylabel="H [kN]", title="load path")
+    ax11[0].set(xlabel="x [mm]", ylabel="z [mm]", title="trajectory of the centre")
+    ax11[1].set(xlabel="H [kN]", ylabel="V [kN]", title="load path (V against H)")
     ax11[0].legend(fontsize=7)
+    fig11.suptitle(at)
     paths.append(_save(fig11, out / "fig11_trajectory_load_path.png", plt))
 
     # Figs. 12 and 13: against the inclination at the reference height
@@ -138,10 +142,11 @@ def figures(model: BIMPAM, rows: list[dict], out, plate_modulus: float = 15e6,
         a.set_ylabel(label)
     ax[1, 0].set_xlabel("theta0 [deg]")
     ax[1, 1].set_xlabel("theta0 [deg]")
+    fig.suptitle(at)
     paths.append(_save(fig, out / "fig12_vs_inclination.png", plt))
     fig, ax = plt.subplots(figsize=(4.5, 3.6))
     ax.plot(th, [r["rot_energy_ratio"] for r in at_ref], "o-")
-    ax.set(xlabel="theta0 [deg]", ylabel="E_rot,max / E_kin,in")
+    ax.set(xlabel="theta0 [deg]", ylabel="E_rot,max / E_kin,in [-]", title=at)
     paths.append(_save(fig, out / "fig13_rotational_energy.png", plt))
     return paths
 

@@ -7,12 +7,12 @@ from .runner import (
 )
 from .scene import SCALES, UNITS, ImpactScene, scene_dict
 from .stages import (
-    SETTLING_RESTITUTION, Prepared, far_field, far_field_material, impact_operations, prepare,
-    settling_operations, stratum_impedance,
+    SETTLING_RESTITUTION, Prepared, Stratum, far_field, far_field_material, impact_operations,
+    pluviated_stratum, prepare, settling_operations, stratum_from_file, stratum_impedance,
 )
 
 __all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "PROBES_X_OVER_R",
-           "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION", "UNITS",
-           "bimpam_beside", "far_field", "far_field_material", "impact_operations",
-           "prepare", "probe_centres", "probe_radius", "run", "scene_dict",
-           "settling_operations", "stratum_impedance"]
+           "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION", "Stratum",
+           "UNITS", "bimpam_beside", "far_field", "far_field_material", "impact_operations",
+           "pluviated_stratum", "prepare", "probe_centres", "probe_radius", "run",
+           "scene_dict", "settling_operations", "stratum_from_file", "stratum_impedance"]

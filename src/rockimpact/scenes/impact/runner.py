@@ -102,6 +102,30 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     return ImpactRun(prepared, tables, summary, report, interrupted)
 
 
+#: Units of the run report's entries, by flattened key ("stratum.k0"); "*" matches any
+#: name (fnmatch), the first match wins.
+REPORT_UNITS = {
+    "labiouse_me": "Pa", "n_grains": "-", "dt": "s", "seconds": "s", "steps": "-",
+    "impact_time": "s", "interrupted": "", "farfield": "", "impedance_choice": "",
+    "stratum_p_wave_speed": "m/s", "stratum_density": "kg/m3", "farfield_p_wave_speed": "m/s",
+    "farfield_density": "kg/m3", "farfield_young": "Pa", "farfield_elements": "-",
+    "energy.*": "J", "stratum.density": "kg/m3", "stratum.d??": "m", "stratum.source": "",
+    "stratum.cache_key": "", "stratum.*": "-", "stages.*_seconds": "s",
+    "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
+}
+
+
+def report_units(keys) -> dict:
+    """The unit of each flattened report key (see :data:`REPORT_UNITS`; "?" if unknown)."""
+    import fnmatch
+
+    def unit(key):
+        return next((u for pattern, u in REPORT_UNITS.items()
+                     if fnmatch.fnmatchcase(key, pattern)), "?")
+
+    return {k: unit(k) for k in keys}
+
+
 def run_report(prepared: Prepared, peak_az: float, last_energy: dict) -> dict:
     """The run's facts beside its summary: Labiouse's plate-load modulus of the peak
     deceleration ``peak_az`` [m/s2], the energy split at the end [J], the size and step,

@@ -115,7 +115,7 @@ class ImpactScene:
     equilibrium_time: float = 0.05
     max_time: float = 0.15
     sample_every: int = 20
-    seed: int = 1
+    seed: int = paper.STRATUM_SEED
 
     def __post_init__(self):
         for f in fields(self):  # and store plain Python numbers (the cache keys hash them)

@@ -66,7 +66,74 @@ class Prepared:
         return far_field_backend(self.scene.farfield).geostatic
 
 
-def stratum_impedance(scene: ImpactScene, packing, report: dict, backend: str = "numba") -> dict:
+@dataclass
+class Stratum:
+    """Stage ii's packing, at rest in its box's coordinates, and where it came from.
+
+    Attributes
+    ----------
+    packing : ParticleState
+    report : dict
+        Its pluviation report (grains, void ratio, K0, density [kg/m3], ...).
+    parameters : dict
+        The pluviation's parameters (its cache key with the seed).
+    seed : int
+    source : str
+        "cache", "pluviated", or the file it was read from.
+    """
+
+    packing: object
+    report: dict
+    parameters: dict
+    seed: int
+    source: str
+
+    @property
+    def key(self) -> str:
+        """The cache key of its parameters and seed."""
+        from ...io.packings import cache_key
+
+        return cache_key(self.parameters, self.seed)
+
+
+def pluviated_stratum(scene: ImpactScene, progress: bool = False) -> Stratum:
+    """The scene's stratum from the cache, pluviated into it the first time."""
+    from ...io.packings import cached_packing
+
+    plu = scene.pluviation()
+    packing, report, cached = cached_packing(plu, scene.seed, progress=progress)
+    return Stratum(packing, report, plu.parameters(), scene.seed,
+                   "cache" if cached else "pluviated")
+
+
+def stratum_from_file(path, scene: ImpactScene) -> Stratum:
+    """A packing written by ``rockimpact stratum --out`` (or :func:`save_packing`), checked
+    to fill the scene's DEM box (dem_width x dem_width x dem_depth)."""
+    from pathlib import Path
+
+    from ...errors import ParameterError
+    from ...io.packings import load_packing
+
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"--stratum {path}: no such file")
+    try:
+        packing, parameters, report, seed = load_packing(path)
+    except (OSError, KeyError, ValueError) as error:
+        raise ParameterError(f"--stratum {path} is not a packing written by 'rockimpact "
+                             f"stratum --out' ({type(error).__name__}: {error})") from None
+    size = [float(v) for v in parameters.get("size", ())]
+    box = [scene.dem_width, scene.dem_width, scene.dem_depth]
+    if len(size) != 3 or not np.allclose(size, box, rtol=1e-9):
+        def dims(values):
+            return " x ".join(f"{v:g}" for v in values)
+
+        raise ParameterError(f"--stratum {path} holds a packing of {dims(size)} m; the scene's "
+                             f"DEM box is {dims(box)} m (dem_width, dem_depth)")
+    return Stratum(packing, report, parameters, seed, str(path))
+
+
+def stratum_impedance(scene: ImpactScene, stratum: Stratum, backend: str = "numba") -> dict:
     """The stratum's P-wave speed under the impact's law (a floor pulse timed between two
     slabs at 25 % and 70 % of its depth) and its bulk density, cached with the packing
     [m/s, kg/m3]."""
@@ -75,15 +142,15 @@ def stratum_impedance(scene: ImpactScene, packing, report: dict, backend: str = 
 
     def measure():
         depth = scene.dem_depth
-        w = p_wave_speed(packing.copy(), scene.law,
+        w = p_wave_speed(stratum.packing.copy(), scene.law,
                          box_planes((0, 0, 0), (scene.dem_width, scene.dem_width, 10 * depth)),
                          heights=(0.25 * depth, 0.7 * depth), slab=max(0.1, 1.2 * scene.d50),
                          settle=0.0, backend=backend)
         return {"speed": w.speed}
 
-    parameters = {"packing": scene.pluviation().parameters(), "law": str(scene.law)}
-    speed = cached_json("wave", parameters, scene.seed, measure)["speed"]
-    return {"stratum_p_wave_speed": speed, "stratum_density": report["density"]}
+    parameters = {"packing": stratum.parameters, "law": str(scene.law)}
+    speed = cached_json("wave", parameters, stratum.seed, measure)["speed"]
+    return {"stratum_p_wave_speed": speed, "stratum_density": stratum.report["density"]}
 
 
 def far_field_material(scene: ImpactScene, impedance: dict) -> ElasticMaterial:
@@ -121,17 +188,19 @@ def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
     return iv + v
 
 
-def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") -> Prepared:
+def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
+            stratum: Stratum | None = None) -> Prepared:
     """Stages i-v: a simulation whose block has just touched the stratum. ``backend`` picks
-    the kernels of the grains and of the far field."""
-    from ...io.packings import cached_packing
-
+    the kernels of the grains and of the far field; ``stratum`` is the scene's own
+    (:func:`pluviated_stratum`, the default) or one read by :func:`stratum_from_file`."""
     stages = {}
     start = _time.perf_counter()
     # ii. the stratum (cached), in the box's coordinates, then moved under z = 0
-    packing, report, cached = cached_packing(scene.pluviation(), scene.seed, progress=progress)
-    stages["stratum_seconds"], stages["stratum_cached"] = _time.perf_counter() - start, cached
-    impedance = stratum_impedance(scene, packing, report, backend)
+    stratum = stratum or pluviated_stratum(scene, progress)
+    packing, report = stratum.packing.copy(), stratum.report
+    stages["stratum_seconds"] = _time.perf_counter() - start
+    stages["stratum_cached"] = stratum.source != "pluviated"
+    impedance = stratum_impedance(scene, stratum, backend)
     b, depth = scene.dem_width, scene.dem_depth
     packing.position -= np.array([0.5 * b, 0.5 * b, depth])
     t0 = _time.perf_counter()
@@ -154,6 +223,7 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba") 
     stages["equilibrium_far_field_kinetic"] = ff.energy().kinetic
     # iv and v
     sim.apply(*impact_operations(scene, staged))
-    stratum = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
-                                      "d10", "d50", "d60", "seed")}
-    return Prepared(sim, scene, material, stratum, impedance, stages)
+    facts = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
+                                    "d10", "d50", "d60", "seed")}
+    facts.update({"source": stratum.source, "cache_key": stratum.key})
+    return Prepared(sim, scene, material, facts, impedance, stages)
