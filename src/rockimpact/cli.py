@@ -319,14 +319,8 @@ def _bimpam_sweep(args) -> int:
 
     from .macro import sweep
 
-    from .errors import ParameterError
-
-    for h in args.heights:
-        if not (math.isfinite(h) and h > 0):
-            raise ParameterError(f"--heights must be positive fall heights, got {h:g} [m]")
-    for t in args.thetas:
-        if not 0.0 <= t < 90.0:
-            raise ParameterError(f"--thetas must lie in [0, 90) deg, got {t:g} [deg]")
+    _check_positive_values("--heights", args.heights, "m")
+    _check_inclinations("--thetas", args.thetas)
     model = _bimpam_model(args)
     start = time.perf_counter()
     rows = sweep.run(model, args.heights, [math.radians(t) for t in args.thetas])
@@ -338,19 +332,29 @@ def _bimpam_sweep(args) -> int:
     return 0
 
 
-def _bimpam_law(args) -> int:
+def _check_positive_values(flag: str, values, unit: str) -> None:
     from .errors import ParameterError
+
+    for v in values:
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"{flag} must be positive, got {v:g} [{unit}]")
+
+
+def _check_inclinations(flag: str, degrees) -> None:
+    from .errors import ParameterError
+
+    for t in degrees:
+        if not 0.0 <= t < 90.0:
+            raise ParameterError(f"{flag} must lie in [0, 90) deg, got {t:g} [deg]")
+
+
+def _bimpam_law(args) -> int:
     from .io import output_folder
     from .macro.impact_law import impact_law_table, write_law_csv
 
-    if not 0.0 <= args.slope < 90.0:
-        raise ParameterError(f"--slope must lie in [0, 90) deg, got {args.slope:g} [deg]")
-    for v in args.speeds:
-        if not (math.isfinite(v) and v > 0):
-            raise ParameterError(f"--speeds must be positive, got {v:g} [m/s]")
-    for t in args.thetas:
-        if not 0.0 <= t < 90.0:
-            raise ParameterError(f"--thetas must lie in [0, 90) deg, got {t:g} [deg]")
+    _check_inclinations("--slope", [args.slope])
+    _check_positive_values("--speeds", args.speeds, "m/s")
+    _check_inclinations("--thetas", args.thetas)
     path = Path(args.out)
     output_folder(path.parent, (path.name,), args.overwrite, option="--out's folder")
     rows = impact_law_table(args.speeds, args.thetas, math.radians(args.slope),
