@@ -185,8 +185,10 @@ def test_impact_scene_files_and_bad_input(tmp_path):
             ("element_size", 0.3, r"element_size 0.3 m must divide dem_width 4 \[m\]"),
             ("restitution", 1.5, r"restitution must lie in \[0.0, 1.0\], got 1.5"),
             ("scale", "huge", r"scale must be one of \['demo', 'paper'\]"),
-            ("height", "4.9 m", r"height must be a number \[m\], got '4.9 m'"),
-            ("theta0", "steep", r"theta0 must be a number \[deg\]"),
+            ("height", "4.9 s", r"height = '4.9 s' is not in units of m"),
+            ("theta0", "steep", r"theta0 = 'steep' is neither a number nor a value with a unit"
+                                r".*its unit is deg"),
+            ("seed", "1 m", r"seed must be a whole number \[-\], got '1 m'"),
             ("seed", 1.5, r"seed must be a whole number \[-\], got 1.5"),
             ("subcycle", True, r"subcycle must be a whole number"),
             ("sample_every", 0, r"sample_every must be positive.*\[steps\]"),
@@ -202,6 +204,13 @@ def test_impact_scene_files_and_bad_input(tmp_path):
     assert type(ImpactScene.from_dict({"dem_width": 4}).dem_width) is float
     demo = ImpactScene.from_dict({"scale": "demo", "theta0": 20.0})
     assert demo.dem_width == 2.0 and demo.theta0 == pytest.approx(math.radians(20.0))
+    # values with units, converted to the key's (SI; degrees for theta0 in files)
+    with_units = ImpactScene.from_dict({"scale": "demo", "height": "490 cm", "theta0": "20 deg",
+                                        "d50": "90 mm", "young": "0.1 GPa",
+                                        "farfield_density": "1.72 t/m3", "max_time": "120 ms"})
+    assert with_units == demo
+    radians = ImpactScene.from_dict({"scale": "demo", "theta0": "0.349065850398866 rad"})
+    assert radians.theta0 == pytest.approx(demo.theta0, rel=1e-12)
 
 
 SMALL_SCENE = """

@@ -24,6 +24,7 @@ from ...errors import ParameterError, check_nonnegative, check_positive, check_r
 from ...farfield.backends import far_field_backend
 from ...farfield.mesh import check_far_field_geometry
 from ...materials import ElasticMaterial
+from ...units import in_unit
 
 
 @dataclass
@@ -186,6 +187,7 @@ class ImpactScene:
         scale = scale or data.get("scale", "paper")
         if scale not in SCALES:
             raise ParameterError(f"scale must be one of {sorted(SCALES)}, got {scale!r}")
+        data = {k: _with_unit(k, v) for k, v in data.items()}
         values = dict(SCALES[scale])
         values.update({k: v for k, v in data.items() if k != "scale"})
         values.update(overrides)
@@ -245,6 +247,16 @@ def check_theta0_degrees(name: str, degrees: float) -> None:
         raise ParameterError(f"{name} must lie in [0, 90) [deg], got {degrees:g} [deg]")
 
 
+def _with_unit(name: str, value):
+    """A scene file's ``value`` of key ``name``: text such as "4.9 m" or "20 deg" for a
+    number key becomes a number in the key's file unit (degrees for theta0, SI otherwise)."""
+    field_types = {f.name: f.type for f in fields(ImpactScene)}
+    unit = "deg" if name == "theta0" else UNITS.get(name, "")
+    if not isinstance(value, str) or field_types.get(name) != "float" or not unit:
+        return value
+    return in_unit(name, value, unit)
+
+
 def _checked_kind(name: str, value, kind: type, unit: str):
     """``value`` as a ``kind`` (text, a whole number or a number), or a ParameterError that
     names the key, its unit and the value."""
@@ -255,7 +267,8 @@ def _checked_kind(name: str, value, kind: type, unit: str):
     if not ok:
         what = "text" if kind is str else "a whole number" if kind is int else "a number"
         units = f" [{unit}]" if unit else ""
-        hint = " (a plain number, in the unit shown)" if isinstance(value, str) else ""
+        hint = (" (a number in the unit shown; a scene file also takes a value with its unit, "
+                "e.g. '4.9 m')") if isinstance(value, str) else ""
         raise ParameterError(f"{name} must be {what}{units}, got {value!r}{hint}")
     return kind(value)
 
