@@ -1,5 +1,5 @@
 """DEM throughput on the standard settled bed (the scene LAMMPS, LIGGGHTS and YADE were
-timed on; ../shared/bench/README.md).
+timed on; docs/performance.rst, "The benchmark bed").
 
     python benchmarks/dem_throughput.py --json [--bed 100k] [--steps N] [--threads T]
 

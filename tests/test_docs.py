@@ -24,8 +24,9 @@ def python_blocks(page: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("page, n_blocks", [("extending.rst", 2), ("farfield.rst", 2),
-                                            ("bimpam.rst", 1)])
-def test_worked_examples_run(page, n_blocks):
+                                            ("bimpam.rst", 1), ("impact.rst", 1)])
+def test_worked_examples_run(page, n_blocks, stratum_cache, monkeypatch):
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))  # not the user's cache
     blocks = python_blocks(DOCS / page)
     assert len(blocks) == n_blocks
     namespace = {"__name__": "docs"}

@@ -1,7 +1,7 @@
 """rockimpact: rock blocks hitting granular strata.
 
 Two models of one impact: a coupled DEM-FE simulation (grains in the near field, an
-elastic far field around them) and the BIMPAM macroelement. See DESIGN.md and the docs.
+elastic far field around them) and the BIMPAM macroelement. See the docs (architecture: docs/architecture.rst).
 """
 
 from .parallel import configure as _configure_threads

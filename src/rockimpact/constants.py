@@ -1,6 +1,7 @@
 """Physical constants and the source paper's values, in SI units, each stated once.
 
-The paper's tables (reference/000_59dda9882b66f59f.txt): Table 2 (the far field of the
+The tables of the source paper ("Inclined Block Impacts on Granular Strata: Coupled DEM-FDM
+Numerical Investigation and Rheological Modelling"): Table 2 (the far field of the
 reference test), Table 3 (the DEM stratum); the block and the fall of the Listolade
 reference test (Sect. 3.1.2). Components
 take these as their defaults; scenes and the command line override them.

@@ -67,7 +67,7 @@ class ElasticMaterial:
         """The material with P-wave speed ``speed`` [m/s].
 
         E = rho c_p^2 (1 + nu)(1 - 2 nu) / (1 - nu); the source paper prints the factor
-        rho as 1/rho, a typo (reference/validation.md).
+        rho as 1/rho, a typo (docs/notes/validation.md).
         """
         check_positive("speed", speed, "m/s")
         nu = poisson

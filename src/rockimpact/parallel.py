@@ -2,7 +2,7 @@
 
 Importing rockimpact sets ``NUMBA_THREADING_LAYER_PRIORITY`` to "omp tbb workqueue" unless
 the user set it: OpenMP costs ~2 us per parallel region on two threads, TBB ~20 us and
-workqueue ~150 us (reference/dem_performance.md), which decides the speed of small steps.
+workqueue ~150 us (docs/notes/dem_performance.md), which decides the speed of small steps.
 
 OpenMP threads spin between regions. When more threads run than there are cores (two
 processes of two threads on two cores), a spinning thread steals the core another needs:

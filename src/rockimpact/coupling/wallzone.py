@@ -1,5 +1,5 @@
 """Wall-zone coupling of the DEM to the far field (Itasca's PFC-FLAC3D scheme,
-reference/far_field.md 5.1).
+docs/notes/far_field.md 5.1).
 
 The far field's interface faces become one DEM facet wall: each quadrilateral face is split
 into two triangles whose vertices are the face's nodes. Each step:

@@ -14,7 +14,7 @@ interface in equilibrium, f_t = int (sigma0 n) . N dS (n out of the far field). 
 outer faces fixed, f_g + f_t - f_sigma0 vanishes at every free dof and equals minus the
 reaction at the fixed ones. Switching to dashpots applies those reactions as constant
 forces and keeps the face edges pinned, so the far field stays at rest
-(reference/far_field.md 3.3 and 4; Itasca's force-reaction, OpenSees stage 0 -> 1).
+(docs/notes/far_field.md 3.3 and 4; Itasca's force-reaction, OpenSees stage 0 -> 1).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ element matrix, so assembly is a broadcast and the per-step internal force an
 element-by-element product (dem-style kernels in farfield/kernels.py); the matrices of all
 shapes are built at once, vectorised over elements (a graded mesh has one per element).
 scikit-fem's generic ``linear_elasticity`` assembly gives the same matrix (tests) but takes
-tens of seconds on the paper's mesh (reference/far_field.md, 1.6).
+tens of seconds on the paper's mesh (docs/notes/far_field.md, 1.6).
 
 The structured finite-difference backend of the paper (FLAC3D's mixed-discretisation zones)
 is linear too: its zone operator is built here as a 24 x 24 matrix and runs in the same
@@ -135,7 +135,7 @@ def _flac_zone_matrices(corners, lam, mu):
     """The FLAC-style zone operator as 24 x 24 matrices (ne, 24, 24): two overlays of five
     constant-strain tetrahedra, mixed discretisation (each tetrahedron's volumetric strain
     replaced by the volume-weighted mean of its overlay), sigma = K_b eps_v I + 2 mu dev(eps),
-    nodal forces -V sigma grad N, each overlay weighted 1/2 (reference/far_field.md, 6).
+    nodal forces -V sigma grad N, each overlay weighted 1/2 (docs/notes/far_field.md, 6).
 
     Per tetrahedron (gradients g_a, volume V) the block of nodes a, b, components i, c is
     V mu [delta_ic g_a.g_b / 2 + g_ac g_bi / 2 - g_ai g_bc / 3] (the deviatoric part), and

@@ -9,7 +9,7 @@ operator shares it)::
 
 The dashpots are taken semi-implicitly (dt/2 c with the mass, as SPECFEM folds its Stacey
 terms into the mass): the explicit form goes unstable near the stable step
-(reference/far_field.md, 2.1). The energy ledger is the discrete one that this scheme
+(docs/notes/far_field.md, 2.1). The energy ledger is the discrete one that this scheme
 conserves exactly::
 
     kinetic = 1/2 m v_n+1/2^2,   strain = 1/2 (K u_n) . u_n+1,
@@ -387,7 +387,7 @@ class ElasticFE(FarField):
 
 class ElasticFD(ElasticFE):
     """The FLAC-style structured finite-difference far field of the source paper: zones of
-    two overlays of five tetrahedra with mixed discretisation (reference/far_field.md, 6),
+    two overlays of five tetrahedra with mixed discretisation (docs/notes/far_field.md, 6),
     on the same hexahedral mesh, integrator, dashpots and ledger as :class:`ElasticFE`.
     Parameters as :class:`ElasticFE`."""
 

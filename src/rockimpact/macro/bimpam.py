@@ -1,6 +1,6 @@
 """BIMPAM: the upscaled visco-plastic macroelement of a block impacting a granular stratum
 (di Prisco & Vecchiotti 2006; rotation by Dattola et al. 2021; as used in the seed paper,
-Sect. 2.3, 3.2, Table 4). The equations are reconstructed in ``reference/bimpam.md``; every
+Sect. 2.3, 3.2, Table 4). The equations are reconstructed in ``docs/notes/bimpam.md``; every
 uncertain choice is an option of :class:`~rockimpact.macro.parameters.BIMPAMOptions`.
 """
 

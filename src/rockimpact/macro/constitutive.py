@@ -1,5 +1,5 @@
 """BIMPAM's constitutive update: the macroelement's springs, dashpots, capacity and the
-implicit Perzyna return (spec bimpam.md §2-§4).
+implicit Perzyna return (spec docs/notes/bimpam.md §2-§4).
 
 The functions here are compiled by Numba; :mod:`rockimpact.macro.reference` loads this file
 a second time with the decorators switched off (plain Python, for the tests). The vectors

@@ -1,5 +1,5 @@
 """BIMPAM's time integration: velocity Verlet for the block, with the implicit constitutive
-update of :mod:`rockimpact.macro.constitutive` for the soil (spec bimpam.md §4).
+update of :mod:`rockimpact.macro.constitutive` for the soil (spec docs/notes/bimpam.md §4).
 
 The functions here are compiled by Numba. :mod:`rockimpact.macro.reference` loads this file
 and the constitutive one a second time with the decorators switched off, so the reference

@@ -1,5 +1,5 @@
 """BIMPAM's inputs: the 18 constitutive parameters (seed paper Table 4), the open choices of
-the reconstruction (bimpam.md §6) as named options, the block and the launch.
+the reconstruction (docs/notes/bimpam.md §6) as named options, the block and the launch.
 
 SI units and radians throughout; :meth:`BIMPAMParameters.from_table` takes Table 4's units
 (kN/m3, degrees, percent).
@@ -119,7 +119,7 @@ class BIMPAMParameters:
         return type(self)(**{**asdict(self), **changes})
 
 
-#: The open choices of the reconstruction (bimpam.md §6): option -> allowed values, the
+#: The open choices of the reconstruction (docs/notes/bimpam.md §6): option -> allowed values, the
 #: first being the spec's default.
 CHOICES = {
     "nucleus": ("G1", "G2"),                       # §6.1 viscous nucleus
@@ -147,7 +147,7 @@ _OPTION_UNITS = {"p_a": "Pa", "p_ref": "Pa", "p_min": "Pa", "rest_speed": "m/s",
 
 @dataclass(frozen=True)
 class BIMPAMOptions:
-    """The reconstruction's open choices (bimpam.md §6; see :data:`CHOICES`, defaults
+    """The reconstruction's open choices (docs/notes/bimpam.md §6; see :data:`CHOICES`, defaults
     first) and the constants it fixed that Table 4 does not hold.
 
     Attributes

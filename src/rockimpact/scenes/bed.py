@@ -1,4 +1,4 @@
-"""The standard settled bed (../shared/bench/README.md), shipped with the package.
+"""The standard settled bed (docs/performance.rst, "The benchmark bed"), shipped with the package.
 
 25,200 grains of D50 = 0.090 m, Cu = 1.5, rho_s = 2690 kg/m3 settled in an open box of
 2.654306 m x 2.654306 m (floor z = 0); ``bed100k`` is the same bed tiled 2 x 2 in plan
