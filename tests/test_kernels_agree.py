@@ -120,8 +120,10 @@ def test_facet_kernel_agrees():
         e = k.facet_forces(pos, vel, omega, radius, mass, grain, facet, shear, wall.vertices,
                            wall.vertex_velocity, wall.triangles, law.kernel_parameters("rigid"),
                            1e-5, ef, et, vf, True)
-        out.append((shear, ef, et, vf, np.array(e)))
-    assert np.abs(out[0][1]).max() > 0
+        stored = k.facet_elastic_energy(pos, radius, grain, facet, shear, wall.vertices,
+                                        wall.triangles, law.kernel_parameters("rigid"))
+        out.append((shear, ef, et, vf, np.array(e), np.array(stored)))
+    assert np.abs(out[0][1]).max() > 0 and out[0][5] > 0
     for x, y in zip(*out):
         assert np.allclose(x, y, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(y).max()))
 

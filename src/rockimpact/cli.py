@@ -60,7 +60,8 @@ def _demo(args) -> int:
 
 #: The run facts the impact command prints beside the summary.
 IMPACT_REPORT = ("n_grains", "steps", "impact_time", "seconds", "farfield", "impedance_choice",
-                 "stratum_p_wave_speed", "interrupted", "labiouse_me")
+                 "stratum_p_wave_speed", "interrupted", "labiouse_me", "psteps_per_s",
+                 "rebuilds", "phase_seconds")
 
 
 #: What an impact run writes into its folder.

@@ -25,9 +25,16 @@ from .roles import ContactLaw, Coupler, FarField, FarFieldEnergy, NodalLoads, Op
 from .state import BlockState, ContactState, ParticleState, read_only
 from .triggers import At, Trigger
 
-__all__ = ["EnergyBudget", "FarFieldFields", "Simulation", "Snapshot"]
+__all__ = ["EnergyBudget", "FarFieldFields", "PHASES", "Simulation", "Snapshot"]
 
 _NO_LOADS = NodalLoads(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
+
+#: The phases of a step, as :attr:`Simulation.phase_seconds` times them: the operations,
+#: the first half-kick and drift (grains, block, facet vertices), the neighbour update,
+#: the contact forces (grain pairs, block, facets), the far field (the coupler's send,
+#: step and receive), the gather and second half-kick, the recorders.
+PHASES = ("operations", "drift", "neighbours", "contact_forces", "far_field", "gather_kick",
+          "recorders")
 
 
 def _gravity_vector(gravity) -> np.ndarray:
@@ -184,6 +191,8 @@ class Simulation:
         self.time = 0.0
         self.step = 0
         self.wall_seconds = 0.0
+        #: Wall-clock seconds spent in each phase of the loop (:data:`PHASES`), summed
+        self.phase_seconds = dict.fromkeys(PHASES, 0.0)
         self.ledger = GrainLedger()
         law = law if law is not None else LinearCoulomb(kn_over_d=constants.KN_OVER_D50)
         self.forces = ContactForces(law, self._planes, len(particles),
@@ -313,10 +322,12 @@ class Simulation:
                 self._one_step()
                 steps_done += 1
                 snap = None
+                t0 = _time.perf_counter()
                 for rec in self.recorders:
                     if rec.trigger is None or rec.trigger(self):
                         snap = snap or self.snapshot()
                         rec.record(snap)
+                self.phase_seconds["recorders"] += _time.perf_counter() - t0
                 if bar is not None and steps_done % 50 == 0:
                     bar.update(self)
                 if until(self) or (max_steps is not None and steps_done >= max_steps):
@@ -353,6 +364,9 @@ class Simulation:
 
     def _one_step(self) -> None:
         dt = self.dt
+        clock = _time.perf_counter
+        spent = self.phase_seconds
+        t0 = clock()
         fired = False
         for op in self.operations:
             if op.trigger is None or op.trigger(self):
@@ -360,18 +374,30 @@ class Simulation:
                 fired = True
         if fired:
             self.refresh()
+        t1 = clock()
         moved = self.integrator.first_half(dt, self.particles, self.contacts, self.block,
                                            self.facet_walls, self.step + 1)
+        t2 = clock()
         if moved > 0.5 * self.skin:
             self._rebuild()
         elif self.block is not None and self.neighbours.block_moved_too_far(self.block):
             self.neighbours.rebuild_block(self.particles, self.contacts, self.block)
+        t3 = clock()
         self._contact_forces(dt)
+        t4 = clock()
         if self.coupler is not None:
             self.coupler.advance(dt)
         elif self.farfield is not None:
             self.farfield.advance(dt, _NO_LOADS)
+        t5 = clock()
         self._kick(dt)
+        t6 = clock()
+        spent["operations"] += t1 - t0
+        spent["drift"] += t2 - t1
+        spent["neighbours"] += t3 - t2
+        spent["contact_forces"] += t4 - t3
+        spent["far_field"] += t5 - t4
+        spent["gather_kick"] += t6 - t5
         self.step += 1
         self.time += dt
 
@@ -435,6 +461,7 @@ class Simulation:
             "steps": self.step,
             "time": self.time,
             "seconds": self.wall_seconds,
+            "phase_seconds": dict(self.phase_seconds),
         }
         if self.backend == "numba":
             from .parallel import threading_report

@@ -124,8 +124,6 @@ class ContactForces:
     # ------------------------------------------------------------------ measures
     def elastic_energy(self, particles, contacts, block, walls: list[FacetWall]) -> float:
         """Elastic energy stored in every contact now [J]."""
-        from .reference.facets import facet_geometry
-
         p, c, energy = particles, contacts, self.kernels.energy
         e = self.kernels.pair_elastic_energy(p.position, p.radius, c.offsets, c.partners,
                                              c.shear, self._P_grain)
@@ -139,8 +137,7 @@ class ContactForces:
                         self._P_rigid)
         for wall, fc in zip(walls, c.facets):
             if fc.grain.size:
-                _, _, _, d, touching = facet_geometry(p.position, p.radius, fc.grain, fc.facet,
-                                                      wall.vertices, wall.triangles)
-                delta = np.where(touching, p.radius[fc.grain] - d, 0.0)
-                e += energy(delta, fc.shear, p.radius[fc.grain], self._P_rigid)
+                e += self.kernels.facet_elastic_energy(p.position, p.radius, fc.grain, fc.facet,
+                                                       fc.shear, wall.vertices, wall.triangles,
+                                                       self._P_rigid)
         return float(e)

@@ -22,7 +22,8 @@ __all__ = ["COPLANAR", "ContactKernels", "build_pairs", "cell_sort", "closest_on
 
 #: The force kernels and whether each runs its loop in parallel.
 FORCE_KERNELS = {"pair_forces": True, "gather_kick": True, "block_forces": True,
-                 "facet_forces": False, "pair_elastic_energy": True}
+                 "facet_forces": False, "pair_elastic_energy": True,
+                 "facet_elastic_energy": False}
 
 
 class ContactKernels:

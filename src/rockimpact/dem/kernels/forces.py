@@ -377,3 +377,21 @@ def pair_elastic_energy(pos, radius, offsets, partners, shear, P):
     return total
 
 
+
+
+def facet_elastic_energy(pos, radius, cand_grain, cand_facet, shear, vertices, triangles, P):
+    """Elastic energy stored in the contacts of grains with one facet wall [J] (the contacts
+    as :func:`facet_forces` finds them)."""
+    n_c = cand_grain.shape[0]
+    bary = np.empty((n_c, 3))
+    q = np.empty((n_c, 3))
+    touch = np.zeros(n_c, dtype=np.bool_)
+    _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, bary, q, touch)
+    total = 0.0
+    for c in range(n_c):
+        if touch[c]:
+            i = cand_grain[c]
+            dx, dy, dz = q[c, 0] - pos[i, 0], q[c, 1] - pos[i, 1], q[c, 2] - pos[i, 2]
+            delta = radius[i] - math.sqrt(dx * dx + dy * dy + dz * dz)
+            total += law_energy(delta, shear[c, 0], shear[c, 1], shear[c, 2], radius[i], P)
+    return total

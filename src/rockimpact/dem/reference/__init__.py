@@ -27,4 +27,6 @@ def for_law(law) -> ContactKernels:
         "block_forces": partial(forces.block_forces, **force),
         "facet_forces": partial(forces.facet_forces, **force),
         "pair_elastic_energy": partial(forces.pair_elastic_energy,
-                                       law_energy=f["energy_reference"])})
+                                       law_energy=f["energy_reference"]),
+        "facet_elastic_energy": partial(forces.facet_elastic_energy,
+                                        law_energy=f["energy_reference"])})

@@ -80,6 +80,8 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     e_start = sim.coupled_energy().total
     position0, v0 = sim.block.position.copy(), sim.block.velocity.copy()
     step0, t_start = sim.step, sim.time
+    phases0 = dict(sim.phase_seconds)
+    rebuilds0 = sim.neighbours.rebuilds
 
     interrupted = False
     t0 = _time.perf_counter()
@@ -97,8 +99,12 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
         sim.block.radius)
     peak_az = float(np.max(block.table["az"])) if len(block.table) else 0.0
     report = run_report(prepared, peak_az, last)
-    report.update({"seconds": _time.perf_counter() - t0, "interrupted": interrupted,
-                   "steps": sim.step - step0, "impact_time": sim.time - t_start})
+    seconds, steps = _time.perf_counter() - t0, sim.step - step0
+    report.update({"seconds": seconds, "interrupted": interrupted, "steps": steps,
+                   "impact_time": sim.time - t_start,
+                   "psteps_per_s": len(sim.particles) * steps / seconds if seconds else 0.0,
+                   "rebuilds": sim.neighbours.rebuilds - rebuilds0,
+                   "phase_seconds": {k: v - phases0[k] for k, v in sim.phase_seconds.items()}})
     return ImpactRun(prepared, tables, summary, report, interrupted)
 
 
@@ -112,6 +118,7 @@ REPORT_UNITS = {
     "energy.*": "J", "stratum.density": "kg/m3", "stratum.d??": "m", "stratum.source": "",
     "stratum.cache_key": "", "stratum.*": "-", "stages.*_seconds": "s",
     "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
+    "psteps_per_s": "1/s", "rebuilds": "-", "phase_seconds.*": "s",
 }
 
 
