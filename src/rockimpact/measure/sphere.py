@@ -75,21 +75,31 @@ def measure_spheres(particles, contacts, centers, radius: float) -> list[SphereM
     """:func:`measure_sphere` for each of ``centers`` (k, 3) [m], all of ``radius`` [m]: the
     contact geometry of the packing is computed once for all of them."""
     check_positive("radius", radius, "m")
-    rows, cols, arm_i, arm_j, force, count = _contact_arms(particles, contacts)
-    return [_in_sphere(particles, np.asarray(c, dtype=float).reshape(3), radius, rows, cols,
-                       arm_i, arm_j, force, count) for c in centers]
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    # only grains that reach a sphere, and their contacts, can count
+    p = particles
+    reach = radius + (float(p.radius.max()) if len(p) else 0.0)
+    near = np.zeros(len(p), dtype=bool)
+    for c in centers:
+        near |= np.sum((p.position - c) ** 2, axis=1) < reach * reach
+    rows, cols, arm_i, arm_j, force, count = _contact_arms(particles, contacts, near)
+    return [_in_sphere(particles, c, radius, rows, cols, arm_i, arm_j, force, count, near)
+            for c in centers]
 
 
-def _contact_arms(particles, contacts):
-    """Touching grain pairs (rows, cols), their arms x_c - x_i and x_c - x_j [m], the force
-    on the row grain [N], and every grain's contact count."""
+def _contact_arms(particles, contacts, near):
+    """Touching grain pairs (rows, cols) with a grain in ``near``, their arms x_c - x_i and
+    x_c - x_j [m], the force on the row grain [N], and the contact count of every grain
+    (exact for the grains in ``near``)."""
     p, c = particles, contacts
     rows, cols = c.pair_rows(), c.partners
+    keep = near[rows] | near[cols]
+    rows, cols, pair_force = rows[keep], cols[keep], c.pair_force[keep]
     branch = p.position[cols] - p.position[rows]
     length = np.linalg.norm(branch, axis=1)
     touching = length < p.radius[rows] + p.radius[cols]
     rows, cols, branch, length = rows[touching], cols[touching], branch[touching], length[touching]
-    force = c.pair_force[touching, 0:3]  # on the row grain
+    force = pair_force[touching, 0:3]  # on the row grain
     normal = branch / length[:, None]
     delta = p.radius[rows] + p.radius[cols] - length
     arm_i = (p.radius[rows] - 0.5 * delta)[:, None] * normal  # x_c - x_i
@@ -98,11 +108,13 @@ def _contact_arms(particles, contacts):
     return rows, cols, arm_i, arm_j, force, count
 
 
-def _in_sphere(p, center, radius, rows, cols, arm_i, arm_j, force, count) -> SphereMeasurement:
+def _in_sphere(p, center, radius, rows, cols, arm_i, arm_j, force, count,
+               near) -> SphereMeasurement:
     volume = 4.0 / 3.0 * math.pi * radius**3
-    dist = np.linalg.norm(p.position - center, axis=1)
+    dist = np.full(len(p), np.inf)
+    dist[near] = np.linalg.norm(p.position[near] - center, axis=1)
     inside = dist < radius
-    solid = float(np.sum(lens_volume(dist, radius, p.radius)))
+    solid = float(np.sum(lens_volume(dist[near], radius, p.radius[near])))
     w_i, w_j = inside[rows], inside[cols]
     s = np.einsum("ka,kb->ab", arm_i[w_i], force[w_i])
     s += np.einsum("ka,kb->ab", arm_j[w_j], -force[w_j])
