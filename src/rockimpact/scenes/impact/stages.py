@@ -108,7 +108,8 @@ def pluviated_stratum(scene: ImpactScene, progress: bool = False) -> Stratum:
 
 def stratum_from_file(path, scene: ImpactScene) -> Stratum:
     """A packing written by ``rockimpact stratum --out`` (or :func:`save_packing`), checked
-    to fill the scene's DEM box (dem_width x dem_width x dem_depth)."""
+    to fill the scene's DEM box (dem_width x dem_width x dem_depth). Its grains (sizes,
+    masses) are taken as they are; the scene's contact law acts on them."""
     from pathlib import Path
 
     from ...errors import ParameterError
