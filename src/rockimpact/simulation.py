@@ -63,8 +63,9 @@ class FarFieldFields:
 
 @dataclass
 class Snapshot:
-    """What recorders see at the end of a step: read-only views of the state, copies of the
-    block, and the energy ledgers on request (computed once per snapshot).
+    """What recorders see at the end of a step: read-only views of the state (made when first
+    read), copies of the block, and the energy ledgers on request (computed once per
+    snapshot).
 
     Attributes
     ----------
@@ -85,12 +86,25 @@ class Snapshot:
     time: float
     step: int
     dt: float
-    particles: ParticleState
-    contacts: ContactState
+    _particles: Callable[[], ParticleState] = field(repr=False)
+    _contacts: Callable[[], ContactState] = field(repr=False)
     block: BlockState | None
     farfield: FarFieldFields | None
     _energy: Callable[[], EnergyBudget] = field(repr=False)
     _coupled_energy: Callable[[], CoupledEnergy] = field(repr=False)
+
+    # the views are made on first use: a recorder of the block alone needs none of them
+    @property
+    def particles(self) -> ParticleState:
+        if not isinstance(self._particles, ParticleState):
+            self._particles = self._particles()
+        return self._particles
+
+    @property
+    def contacts(self) -> ContactState:
+        if not isinstance(self._contacts, ContactState):
+            self._contacts = self._contacts()
+        return self._contacts
 
     def energy(self) -> EnergyBudget:
         """The grains' and block's ledger [J]."""
@@ -426,8 +440,8 @@ class Simulation:
             ff = self.farfield
             far = FarFieldFields(read_only(ff.node_displacement()), read_only(ff.node_velocity()),
                                  ff.energy())
-        return Snapshot(self.time, self.step, self.dt, self.particles.view(),
-                        self.contacts.view(), block, far, self.energy, self.coupled_energy)
+        return Snapshot(self.time, self.step, self.dt, self.particles.view,
+                        self.contacts.view, block, far, self.energy, self.coupled_energy)
 
     def elastic_energy(self) -> float:
         """Elastic energy stored in every contact now [J]."""
