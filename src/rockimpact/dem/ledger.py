@@ -68,7 +68,9 @@ class GrainLedger:
         free = (p.flags & FIXED) == 0  # grains of prescribed motion are drivers, booked as work
         kin = 0.5 * float(np.sum(p.mass[free] * np.sum(p.velocity[free] ** 2, axis=1)))
         rot = 0.5 * float(np.sum(p.inertia[free] * np.sum(p.angular_velocity[free] ** 2, axis=1)))
-        pot = -float(np.sum(p.mass[free] * (p.position[free] @ gravity)))
+        # plain sums, not a BLAS product: OpenBLAS threads left spinning would take the
+        # cores from the next Numba parallel region
+        pot = -float(np.sum(p.mass[free] * np.sum(p.position[free] * gravity, axis=1)))
         if block is not None:
             kin += 0.5 * block.mass * float(block.velocity @ block.velocity)
             rot += 0.5 * block.inertia * float(block.angular_velocity @ block.angular_velocity)
