@@ -55,6 +55,41 @@ def test_carry_history_matches_keys():
     assert out[:, 0].tolist() == [4.0, 0.0, 1.0, 0.0]
 
 
+def test_pair_histories_are_carried_pair_by_pair_on_both_backends():
+    """Springs on a random half list move with their pairs through a re-sort and a new
+    list (the grains moved): a pair that persists keeps its spring, a new pair starts at
+    zero, on both backends, as the carry by grain ids does."""
+    from rockimpact.dem.neighbours import _pair_keys
+
+    rng = np.random.default_rng(7)
+    n, skin = 600, 0.01
+    radius = 0.02 + 0.02 * rng.random(n)
+    ids = np.arange(n)
+
+    def half_list(pos, rad):
+        grid = CellGrid(pos, 2 * rad.max() + skin)
+        order, start = kernels.cell_sort(pos, grid.lo, grid.inv_cell, grid.dims)
+        p, r = pos[order], rad[order]
+        return order, kernels.build_pairs(p, r, start, grid.lo, grid.inv_cell, grid.dims, skin)
+
+    pos = rng.random((n, 3)) * 0.8
+    order0, (off0, par0) = half_list(pos, radius)
+    ids0, shear0 = ids[order0], rng.normal(size=(par0.size, 3))
+    moved = pos[order0] + rng.normal(size=(n, 3)) * 0.005  # rows in the old order
+    order, (off1, par1) = half_list(moved, radius[order0])
+    ids1 = ids0[order]
+
+    def keys(i, off, par):
+        return _pair_keys(i, np.repeat(np.arange(n), np.diff(off)), par)
+
+    by_ids = carry_history(keys(ids0, off0, par0), shear0, keys(ids1, off1, par1))
+    for k in (kernels, reference):
+        assert np.array_equal(k.carry_pair_history(off0, par0, shear0, order, off1, par1),
+                              by_ids)
+    kept = np.count_nonzero(by_ids[:, 0])
+    assert 0.5 * par1.size < kept < par1.size  # most pairs persisted, some are new
+
+
 def test_tangential_history_survives_rebuilds(backend):
     """A grain pushed sideways on a resting one: forcing a rebuild (and a re-sort) at every
     step changes nothing in the trajectory."""

@@ -8,7 +8,8 @@ At a rebuild (largest grain displacement > skin/2 since the last one):
    surrounding cells, with its transposed index for the race-free gather;
 3. the block (kept out of the grid: it is ~10 grains wide) gets the grains within
    R + r + block_skin; facet walls get the grains within r + skin of each triangle;
-4. every tangential history is carried to the new lists by grain ids.
+4. every tangential history is carried to the new lists: a pair's by the old rows of its
+   two grains (a Numba kernel), a facet's and the block's by grain ids.
 """
 
 from __future__ import annotations
@@ -91,8 +92,10 @@ class NeighbourList:
         """Re-sort the grains and rebuild every list, carrying the histories."""
         k = self.kernels
         ids = particles.ids
-        old_pair_keys = _pair_keys(ids, contacts.pair_rows(), contacts.partners)
-        old_pair_shear = contacts.shear
+        old_pairs = (contacts.offsets, contacts.partners, contacts.shear)
+        same_grains = contacts.offsets.shape[0] == len(particles) + 1
+        old_pair_keys = (None if same_grains else
+                         _pair_keys(ids, contacts.pair_rows(), contacts.partners))
         old_block = (ids[contacts.block_grains], contacts.block_shear)
         old_facets = [(ids[fc.grain] * max(len(w.triangles), 1) + fc.facet, fc.shear)
                       for fc, w in zip(contacts.facets, facet_walls)]
@@ -108,8 +111,11 @@ class NeighbourList:
                                           grid.dims, self.skin)
         contacts.offsets, contacts.partners = offsets, partners
         contacts.t_offsets, contacts.t_pairs = k.transpose_pairs(offsets, partners)
-        contacts.shear = carry_history(old_pair_keys, old_pair_shear,
-                                       _pair_keys(ids, contacts.pair_rows(), partners))
+        if same_grains:
+            contacts.shear = k.carry_pair_history(*old_pairs, order, offsets, partners)
+        else:  # the first list, or grains came or went: carried by grain ids
+            contacts.shear = carry_history(old_pair_keys, old_pairs[2],
+                                           _pair_keys(ids, contacts.pair_rows(), partners))
         contacts.pair_force = np.zeros((partners.shape[0], 6))
         # a carried spring marks its pair live, so that the force kernel resets it if the
         # pair turns out to be apart

@@ -97,6 +97,29 @@ def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
 
 
 
+@numba.njit(parallel=True, **_opts)
+def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, partners):
+    """The tangential springs of the new half list, carried from the old one: new row k
+    was old row ``order[k]``, and a pair (a, b) of the old list sits in row min(a, b) with
+    partner max(a, b) (rows sorted). Pairs that are new start from zero. Returns (M, 3)."""
+    out = np.zeros((partners.shape[0], 3))
+    n = offsets.shape[0] - 1
+    for i in prange(n):
+        ri = order[i]
+        for p in range(offsets[i], offsets[i + 1]):
+            rj = order[partners[p]]
+            a, b = (ri, rj) if ri < rj else (rj, ri)
+            for q in range(old_offsets[a], old_offsets[a + 1]):
+                if old_partners[q] == b:
+                    out[p, 0] = old_shear[q, 0]
+                    out[p, 1] = old_shear[q, 1]
+                    out[p, 2] = old_shear[q, 2]
+                    break
+                if old_partners[q] > b:
+                    break
+    return out
+
+
 def transpose_pairs(offsets, partners):
     """Transposed index: for each grain j, the pairs p whose partner is j, ascending."""
     return group_by_key(partners, offsets.shape[0] - 1)

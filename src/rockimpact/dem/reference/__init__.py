@@ -11,10 +11,13 @@ from ..kernels import ContactKernels, law_functions
 from . import forces
 from .facets import closest_on_triangle, facet_geometry, hand_over
 from .motion import drift, fixed_power
-from .search import build_pairs, cell_sort, facet_candidates, transpose_pairs
+from .search import (
+    build_pairs, carry_pair_history, cell_sort, facet_candidates, transpose_pairs,
+)
 
-__all__ = ["build_pairs", "cell_sort", "closest_on_triangle", "drift", "facet_candidates",
-           "facet_geometry", "fixed_power", "for_law", "hand_over", "transpose_pairs"]
+__all__ = ["build_pairs", "carry_pair_history", "cell_sort", "closest_on_triangle", "drift",
+           "facet_candidates", "facet_geometry", "fixed_power", "for_law", "hand_over",
+           "transpose_pairs"]
 
 
 def for_law(law) -> ContactKernels:

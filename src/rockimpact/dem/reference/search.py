@@ -38,6 +38,27 @@ def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
     return offsets, j.astype(np.int64)
 
 
+def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, partners):
+    """The tangential springs of the new half list, carried from the old one by pair: new
+    row k was old row ``order[k]``; a pair keeps its spring when the same two grains were a
+    pair before, and starts from zero otherwise. Returns (M, 3)."""
+    n = offsets.shape[0] - 1
+    old_rows = np.repeat(np.arange(n), np.diff(old_offsets))
+    new_rows = np.repeat(np.arange(n), np.diff(offsets))
+    # both lists keyed by the old row numbers of their two grains
+    old_keys = np.minimum(old_rows, old_partners) * n + np.maximum(old_rows, old_partners)
+    a, b = order[new_rows], order[partners]
+    new_keys = np.minimum(a, b) * n + np.maximum(a, b)
+    out = np.zeros((partners.shape[0], 3))
+    if old_keys.size == 0 or new_keys.size == 0:
+        return out
+    sort = np.argsort(old_keys)
+    where = np.clip(np.searchsorted(old_keys[sort], new_keys), 0, old_keys.size - 1)
+    hit = old_keys[sort][where] == new_keys
+    out[hit] = old_shear[sort[where[hit]]]
+    return out
+
+
 def transpose_pairs(offsets, partners):
     """For each grain j, the pairs whose partner is j (CSR), ascending."""
     return group_by_key_reference(partners, offsets.shape[0] - 1)
