@@ -35,6 +35,7 @@ def test_verlet_list_equals_brute_force(backend, seed):
     found = {(min(a, b), max(a, b)) for a, b in zip(order[rows].tolist(), order[partners].tolist())}
     assert found == brute_force_pairs(pos, radius, skin)
     assert np.all(partners > rows)  # a half list
+    assert np.all((np.diff(partners) > 0) | (np.diff(rows) != 0))  # each row ascending
     t_offsets, t_pairs = k.transpose_pairs(offsets, partners)
     assert np.all(partners[t_pairs] == np.repeat(np.arange(n), np.diff(t_offsets)))
 

@@ -76,12 +76,6 @@ def _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partn
             offsets[i + 1] = count
 
 
-@numba.njit(**_opts)
-def _sort_rows(offsets, partners):
-    for i in range(offsets.shape[0] - 1):
-        partners[offsets[i]:offsets[i + 1]].sort()
-
-
 def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
     """Half Verlet list of the cell-sorted grains: pairs (i, j > i) closer than
     r_i + r_j + skin. Returns CSR ``offsets`` (n + 1,) and ``partners`` (M,), each row sorted."""
@@ -91,8 +85,9 @@ def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
     _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, dummy, False)
     np.cumsum(offsets, out=offsets)
     partners = np.empty(offsets[-1], dtype=np.int64)
+    # each row comes out sorted: the cells are visited in ascending index and the grains
+    # are sorted by cell, so j only grows along a row
     _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partners, True)
-    _sort_rows(offsets, partners)
     return offsets, partners
 
 
