@@ -8,6 +8,7 @@ import math
 
 import numba
 import numpy as np
+from numba import prange
 
 from ...jit import DEM_OPTIONS as _opts
 
@@ -55,6 +56,28 @@ def closest_on_triangle(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
     return 1.0 - v - w, v, w
 
 
+@numba.njit(parallel=True, **_opts)
+def _closest_points(pos, radius, cand_grain, cand_facet, vertices, triangles, bary, q, dist,
+                    touch):
+    """Each candidate's closest point on its facet (barycentric ``bary`` and ``q``), its
+    distance, and whether the grain reaches it; one candidate per iteration, in parallel."""
+    for c in prange(cand_grain.shape[0]):
+        i = cand_grain[c]
+        t = cand_facet[c]
+        a, b, cc = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        u, v, w = closest_on_triangle(
+            pos[i, 0], pos[i, 1], pos[i, 2], vertices[a, 0], vertices[a, 1], vertices[a, 2],
+            vertices[b, 0], vertices[b, 1], vertices[b, 2], vertices[cc, 0], vertices[cc, 1],
+            vertices[cc, 2])
+        bary[c, 0], bary[c, 1], bary[c, 2] = u, v, w
+        d2 = 0.0
+        for k in range(3):
+            q[c, k] = u * vertices[a, k] + v * vertices[b, k] + w * vertices[cc, k]
+            d2 += (q[c, k] - pos[i, k]) ** 2
+        dist[c] = math.sqrt(d2)
+        touch[c] = 0.0 < dist[c] < radius[i]
+
+
 @numba.njit(**_opts)
 def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, bary, q, touch):
     """Closest points of the candidates and which of them are contacts.
@@ -70,21 +93,9 @@ def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, ba
     """
     n_c = cand_grain.shape[0]
     dist = np.empty(n_c)
-    for c in range(n_c):
-        i = cand_grain[c]
-        t = cand_facet[c]
-        a, b, cc = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        u, v, w = closest_on_triangle(
-            pos[i, 0], pos[i, 1], pos[i, 2], vertices[a, 0], vertices[a, 1], vertices[a, 2],
-            vertices[b, 0], vertices[b, 1], vertices[b, 2], vertices[cc, 0], vertices[cc, 1],
-            vertices[cc, 2])
-        bary[c, 0], bary[c, 1], bary[c, 2] = u, v, w
-        d2 = 0.0
-        for k in range(3):
-            q[c, k] = u * vertices[a, k] + v * vertices[b, k] + w * vertices[cc, k]
-            d2 += (q[c, k] - pos[i, k]) ** 2
-        dist[c] = math.sqrt(d2)
-        touch[c] = 0.0 < dist[c] < radius[i]
+    _closest_points(pos, radius, cand_grain, cand_facet, vertices, triangles, bary, q, dist,
+                    touch)
+    # which candidates are contacts: in candidate order, serial (a tie goes to the first)
     for c in range(n_c):
         if not touch[c] or min(bary[c, 0], bary[c, 1], bary[c, 2]) > 0.0:
             continue
