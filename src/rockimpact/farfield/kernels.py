@@ -22,16 +22,21 @@ def transpose_dofs(dofs, n_dofs):
 
 
 @numba.njit(parallel=True, **_opts)
-def internal_force(u, dofs, group, matrices, t_offsets, t_slots, fe, f):
-    """f = K u [N], element by element: fe[e] = K_e u_e, then f[d] = sum of its slots."""
+def internal_force(u, dofs, group, matrices_t, t_offsets, t_slots, fe, f):
+    """f = K u [N], element by element: fe[e] = K_e u_e, then f[d] = sum of its slots.
+    ``matrices_t`` holds each element matrix transposed, K_e^T (ng, nd, nd)."""
     ne, nd = dofs.shape
     for e in prange(ne):
-        ke = matrices[group[e]]
+        kt = matrices_t[group[e]]
         for a in range(nd):
-            acc = 0.0
-            for b in range(nd):
-                acc += ke[a, b] * u[dofs[e, b]]
-            fe[e, a] = acc
+            fe[e, a] = 0.0
+        # column by column: each nodal displacement is fetched once (not once per row), the
+        # column K_e[:, b] is the contiguous row b of K_e^T, and every row still sums its
+        # terms in the order b = 0, 1, ...
+        for b in range(nd):
+            ub = u[dofs[e, b]]
+            for a in range(nd):
+                fe[e, a] += kt[b, a] * ub
     flat = fe.ravel()
     for d in prange(f.shape[0]):
         acc = 0.0

@@ -11,6 +11,7 @@ def transpose_dofs(dofs, n_dofs):
     return group_by_key(dofs.ravel(), n_dofs)
 
 
-def internal_force(u, dofs, group, matrices, t_offsets, t_slots, fe, f):
-    fe[...] = np.einsum("eab,eb->ea", matrices[group], u[dofs])
+def internal_force(u, dofs, group, matrices_t, t_offsets, t_slots, fe, f):
+    """f = K u: fe = K_e u_e per element (``matrices_t`` = K_e^T), summed at each dof."""
+    fe[...] = np.einsum("eba,eb->ea", matrices_t[group], u[dofs])
     f[...] = np.bincount(dofs.ravel(), fe.ravel(), minlength=f.shape[0])

@@ -103,6 +103,7 @@ class ElasticFE(FarField):
         self._fe = np.zeros(self.operator.dofs.shape)
         self._f_int = np.zeros(n)
         self._t_offsets, self._t_slots = self.kernels.transpose_dofs(self.operator.dofs, n)
+        self._matrices_t = np.ascontiguousarray(self.operator.matrices.transpose(0, 2, 1))
         self._kinetic = 0.0
         self._strain = 0.0
         self.dashpot_energy = 0.0
@@ -254,8 +255,8 @@ class ElasticFE(FarField):
         # a few hundred elements cost less than waking a second thread
         small = len(op.dofs) < SERIAL_BELOW
         with parallel.at_most(1) if small else contextlib.nullcontext():
-            self.kernels.internal_force(u, op.dofs, op.group, op.matrices, self._t_offsets,
-                                        self._t_slots, self._fe, out)
+            self.kernels.internal_force(u, op.dofs, op.group, self._matrices_t,
+                                        self._t_offsets, self._t_slots, self._fe, out)
 
     def advance(self, dt: float, loads: NodalLoads | None = None) -> float:
         """One central-difference step of ``dt`` [s] under the nodal ``loads`` [N]; returns
