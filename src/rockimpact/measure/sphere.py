@@ -76,21 +76,24 @@ def measure_spheres(particles, contacts, centers, radius: float) -> list[SphereM
     contact geometry of the packing is computed once for all of them."""
     check_positive("radius", radius, "m")
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
-    # only grains that reach a sphere, and their contacts, can count
+    # only the grains that reach a sphere, and their contacts, can count: the work below
+    # runs on them, numbered locally (-1 for a partner farther out)
     p = particles
     reach = radius + (float(p.radius.max()) if len(p) else 0.0)
     near = np.zeros(len(p), dtype=bool)
     for c in centers:
         near |= np.sum((p.position - c) ** 2, axis=1) < reach * reach
-    rows, cols, arm_i, arm_j, force, count = _contact_arms(particles, contacts, near)
-    return [_in_sphere(particles, c, radius, rows, cols, arm_i, arm_j, force, count, near)
-            for c in centers]
+    grains = np.flatnonzero(near)
+    local = np.full(len(p), -1, dtype=np.int64)
+    local[grains] = np.arange(grains.size)
+    arms = _contact_arms(particles, contacts, near, local, grains.size)
+    return [_in_sphere(particles, grains, c, radius, *arms) for c in centers]
 
 
-def _contact_arms(particles, contacts, near):
-    """Touching grain pairs (rows, cols) with a grain in ``near``, their arms x_c - x_i and
-    x_c - x_j [m], the force on the row grain [N], and the contact count of every grain
-    (exact for the grains in ``near``)."""
+def _contact_arms(particles, contacts, near, local, n_near):
+    """Touching grain pairs with a grain in ``near``, as local indices (rows, cols; -1 for a
+    grain not near), their arms x_c - x_i and x_c - x_j [m], the force on the row grain
+    [N], and the contact count of each near grain."""
     p, c = particles, contacts
     rows, cols = c.pair_rows(), c.partners
     keep = near[rows] | near[cols]
@@ -104,24 +107,28 @@ def _contact_arms(particles, contacts, near):
     delta = p.radius[rows] + p.radius[cols] - length
     arm_i = (p.radius[rows] - 0.5 * delta)[:, None] * normal  # x_c - x_i
     arm_j = arm_i - branch  # x_c - x_j
-    count = np.bincount(rows, minlength=len(p)) + np.bincount(cols, minlength=len(p))
+    rows, cols = local[rows], local[cols]
+    count = (np.bincount(rows[rows >= 0], minlength=n_near)
+             + np.bincount(cols[cols >= 0], minlength=n_near))
     return rows, cols, arm_i, arm_j, force, count
 
 
-def _in_sphere(p, center, radius, rows, cols, arm_i, arm_j, force, count,
-               near) -> SphereMeasurement:
+def _in_sphere(p, grains, center, radius, rows, cols, arm_i, arm_j, force,
+               count) -> SphereMeasurement:
+    """The sphere's measurement from the near ``grains`` (global rows) and their contacts
+    in local indices."""
     volume = 4.0 / 3.0 * math.pi * radius**3
-    dist = np.full(len(p), np.inf)
-    dist[near] = np.linalg.norm(p.position[near] - center, axis=1)
+    dist = np.linalg.norm(p.position[grains] - center, axis=1)
     inside = dist < radius
-    solid = float(np.sum(lens_volume(dist[near], radius, p.radius[near])))
-    w_i, w_j = inside[rows], inside[cols]
+    solid = float(np.sum(lens_volume(dist, radius, p.radius[grains])))
+    inside_or_far = np.append(inside, False)  # index -1: a partner that is not near
+    w_i, w_j = inside_or_far[rows], inside_or_far[cols]
     s = np.einsum("ka,kb->ab", arm_i[w_i], force[w_i])
     s += np.einsum("ka,kb->ab", arm_j[w_j], -force[w_j])
     s = 0.5 * (s + s.T)
     if inside.any():
-        v = p.velocity[inside]
-        m = p.mass[inside]
+        v = p.velocity[grains[inside]]
+        m = p.mass[grains[inside]]
         vp = v - np.average(v, axis=0, weights=m)
         s -= np.einsum("p,pa,pb->ab", m, vp, vp)
     n_in = int(inside.sum())
