@@ -144,6 +144,27 @@ def test_fixed_grain_power_agrees():
         assert got == pytest.approx(expected, rel=1e-12)
 
 
+def test_grain_energies_agree_and_leave_the_drivers_out():
+    """Kinetic, rotational and potential energy of the free grains, the same in both
+    backends and equal to a hand sum; grains of prescribed motion count nothing."""
+    from rockimpact.flags import FIXED
+
+    rng = np.random.default_rng(4)
+    n = 80
+    vel, omega, pos = (rng.normal(size=(n, 3)) for _ in range(3))
+    mass, inertia = rng.uniform(0.5, 2.0, n), rng.uniform(0.01, 0.1, n)
+    flags = np.zeros(n, dtype=np.uint8)
+    flags[[3, 40]] = FIXED
+    gravity = np.array([0.0, 0.0, -9.81])
+    free = flags == 0
+    expected = (0.5 * np.sum(mass[free] * np.sum(vel[free] ** 2, axis=1)),
+                0.5 * np.sum(inertia[free] * np.sum(omega[free] ** 2, axis=1)),
+                -np.sum(mass[free] * (pos[free] @ gravity)))
+    for backend in (kernels, reference):
+        got = backend.grain_energies(mass, inertia, vel, omega, pos, flags, gravity)
+        assert got == pytest.approx(expected, rel=1e-12)
+
+
 def _sticky_law(pull):
     """A class named ``Sticky`` (the same module and name at every call) whose force is the
     linear law's plus a constant ``pull`` [N] along the normal."""

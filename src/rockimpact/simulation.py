@@ -207,7 +207,7 @@ class Simulation:
         self.wall_seconds = 0.0
         #: Wall-clock seconds spent in each phase of the loop (:data:`PHASES`), summed
         self.phase_seconds = dict.fromkeys(PHASES, 0.0)
-        self.ledger = GrainLedger()
+        self.ledger = GrainLedger(BACKENDS[backend])
         law = law if law is not None else LinearCoulomb(kn_over_d=constants.KN_OVER_D50)
         self.forces = ContactForces(law, self._planes, len(particles),
                                     block is not None or bool(self.facet_walls), backend)

@@ -15,8 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..flags import FIXED
-
 
 @dataclass
 class EnergyBudget:
@@ -42,7 +40,10 @@ class GrainLedger:
     """The booked terms of the ledger: friction and damping dissipated [J], work of walls and
     of grains of prescribed motion on the grains [J], and the balance at the start."""
 
-    def __init__(self):
+    def __init__(self, kernels=None):
+        if kernels is None:
+            from . import reference as kernels
+        self.kernels = kernels  # grain_energies: Numba, or its NumPy twin
         self.friction = 0.0
         self.damping = 0.0
         self.wall_work = 0.0
@@ -65,12 +66,10 @@ class GrainLedger:
     def budget(self, particles, block, gravity: np.ndarray, elastic: float) -> EnergyBudget:
         """The ledger now, with the contacts' ``elastic`` energy [J]."""
         p = particles
-        free = (p.flags & FIXED) == 0  # grains of prescribed motion are drivers, booked as work
-        kin = 0.5 * float(np.sum(p.mass[free] * np.sum(p.velocity[free] ** 2, axis=1)))
-        rot = 0.5 * float(np.sum(p.inertia[free] * np.sum(p.angular_velocity[free] ** 2, axis=1)))
-        # plain sums, not a BLAS product: OpenBLAS threads left spinning would take the
-        # cores from the next Numba parallel region
-        pot = -float(np.sum(p.mass[free] * np.sum(p.position[free] * gravity, axis=1)))
+        # grains of prescribed motion are drivers, booked as work
+        kin, rot, pot = self.kernels.grain_energies(p.mass, p.inertia, p.velocity,
+                                                    p.angular_velocity, p.position, p.flags,
+                                                    np.asarray(gravity, dtype=np.float64))
         if block is not None:
             kin += 0.5 * block.mass * float(block.velocity @ block.velocity)
             rot += 0.5 * block.inertia * float(block.angular_velocity @ block.angular_velocity)

@@ -14,14 +14,14 @@ from numba.core.dispatcher import Dispatcher
 from ...jit import specialise
 from . import forces
 from .facets import COPLANAR, closest_on_triangle
-from .motion import drift, fixed_power
+from .motion import drift, fixed_power, grain_energies
 from .search import (
     build_pairs, carry_pair_history, cell_sort, facet_candidates, transpose_pairs,
 )
 
 __all__ = ["COPLANAR", "ContactKernels", "build_pairs", "carry_pair_history", "cell_sort",
            "closest_on_triangle", "drift", "facet_candidates", "fixed_power", "for_law",
-           "transpose_pairs"]
+           "grain_energies", "transpose_pairs"]
 
 #: The force kernels and whether each runs its loop in parallel.
 FORCE_KERNELS = {"pair_forces": True, "gather_kick": True, "block_forces": True,

@@ -51,3 +51,21 @@ def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
             total -= (force[i, a] - mass[i] * gravity[a]) * vel[i, a] + torque[i, a] * omega[i, a]
     return total
 
+
+
+@kernel()
+def grain_energies(mass, inertia, vel, omega, pos, flags, gravity):
+    """(kinetic, rotational, potential) energy of the free grains [J] (those of prescribed
+    motion are drivers, booked as work): sums of m v.v / 2, I w.w / 2 and -m g.x, in row
+    order."""
+    kin = 0.0
+    rot = 0.0
+    pot = 0.0
+    for i in range(mass.shape[0]):
+        if flags[i] & FIXED:
+            continue
+        kin += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        rot += 0.5 * inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
+        pot -= mass[i] * (pos[i, 0] * gravity[0] + pos[i, 1] * gravity[1]
+                          + pos[i, 2] * gravity[2])
+    return kin, rot, pot

@@ -26,3 +26,13 @@ def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
     contact = force[fixed] - mass[fixed, None] * gravity
     return -float(np.sum(contact * vel[fixed]) + np.sum(torque[fixed] * omega[fixed]))
 
+
+
+def grain_energies(mass, inertia, vel, omega, pos, flags, gravity):
+    """(kinetic, rotational, potential) energy of the grains not of prescribed motion [J]:
+    sum m v.v / 2, sum I w.w / 2, -sum m g.x."""
+    free = (flags & FIXED) == 0
+    kin = 0.5 * float(np.sum(mass[free] * np.sum(vel[free] ** 2, axis=1)))
+    rot = 0.5 * float(np.sum(inertia[free] * np.sum(omega[free] ** 2, axis=1)))
+    pot = -float(np.sum(mass[free] * np.sum(pos[free] * gravity, axis=1)))
+    return kin, rot, pot
