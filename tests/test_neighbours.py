@@ -85,8 +85,9 @@ def test_pair_histories_are_carried_pair_by_pair_on_both_backends():
 
     by_ids = carry_history(keys(ids0, off0, par0), shear0, keys(ids1, off1, par1))
     for k in (kernels, reference):
-        assert np.array_equal(k.carry_pair_history(off0, par0, shear0, order, off1, par1),
-                              by_ids)
+        carried, live = k.carry_pair_history(off0, par0, shear0, order, off1, par1)
+        assert np.array_equal(carried, by_ids)
+        assert np.array_equal(live, np.any(by_ids != 0, axis=1))
     kept = np.count_nonzero(by_ids[:, 0])
     assert 0.5 * par1.size < kept < par1.size  # most pairs persisted, some are new
 

@@ -48,8 +48,14 @@ def _cell_coords(x, lo, inv_cell, n):
     return min(max(int((x - lo) * inv_cell), 0), n - 1)
 
 
+#: Modes of :func:`_pair_pass`: count each row, fill the CSR rows, or fill rows of a fixed
+#: capacity (counting them whole).
+COUNT, FILL, CAPPED = 0, 1, 2
+
+
 @numba.njit(parallel=True, **_opts)
-def _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partners, fill):
+def _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partners, mode,
+               capacity):
     n = pos.shape[0]
     nx, ny, nz = dims[0], dims[1], dims[2]
     for i in prange(n):
@@ -57,7 +63,7 @@ def _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partn
         iy = _cell_coords(pos[i, 1], lo[1], inv_cell, ny)
         iz = _cell_coords(pos[i, 2], lo[2], inv_cell, nz)
         count = 0
-        slot = offsets[i] if fill else 0
+        slot = offsets[i] if mode == FILL else i * capacity
         for cz in range(max(iz - 1, 0), min(iz + 2, nz)):
             for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
                 for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
@@ -68,36 +74,58 @@ def _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partn
                         dy = pos[j, 1] - pos[i, 1]
                         dz = pos[j, 2] - pos[i, 2]
                         if dx * dx + dy * dy + dz * dz < cut * cut:
-                            if fill:
-                                partners[slot] = j
-                                slot += 1
+                            if mode == FILL or (mode == CAPPED and count < capacity):
+                                partners[slot + count] = j
                             count += 1
-        if not fill:
+        if mode != FILL:
             offsets[i + 1] = count
 
 
-def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
+@numba.njit(parallel=True, **_opts)
+def _compact(rows, capacity, offsets, partners):
+    """The rows of capacity ``capacity`` (flat) packed into the CSR ``partners``."""
+    for i in prange(offsets.shape[0] - 1):
+        for k in range(offsets[i + 1] - offsets[i]):
+            partners[offsets[i] + k] = rows[i * capacity + k]
+
+
+def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin, capacity=0):
     """Half Verlet list of the cell-sorted grains: pairs (i, j > i) closer than
-    r_i + r_j + skin. Returns CSR ``offsets`` (n + 1,) and ``partners`` (M,), each row sorted."""
+    r_i + r_j + skin. Returns CSR ``offsets`` (n + 1,) and ``partners`` (M,), each row sorted.
+
+    One pass over the cells fills rows of ``capacity`` pairs (a hint: the longest row of
+    the last list, with a margin) and packs them; without one, or when a row is longer, a
+    counting pass and a filling pass run instead. Either way the list is the same."""
     n = pos.shape[0]
     offsets = np.zeros(n + 1, dtype=np.int64)
-    dummy = np.empty(0, dtype=np.int64)
-    _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, dummy, False)
+    if capacity > 0:
+        rows = np.empty(n * capacity, dtype=np.int64)
+        _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, rows, CAPPED,
+                   capacity)
+        longest = offsets.max()
+    else:
+        rows, longest = np.empty(0, dtype=np.int64), 0
+        _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, rows, COUNT, 0)
     np.cumsum(offsets, out=offsets)
     partners = np.empty(offsets[-1], dtype=np.int64)
     # each row comes out sorted: the cells are visited in ascending index and the grains
     # are sorted by cell, so j only grows along a row
-    _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partners, True)
+    if capacity > 0 and longest <= capacity:
+        _compact(rows, capacity, offsets, partners)
+    else:
+        _pair_pass(pos, radius, cell_start, lo, inv_cell, dims, skin, offsets, partners, FILL,
+                   0)
     return offsets, partners
-
 
 
 @numba.njit(parallel=True, **_opts)
 def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, partners):
     """The tangential springs of the new half list, carried from the old one: new row k
     was old row ``order[k]``, and a pair (a, b) of the old list sits in row min(a, b) with
-    partner max(a, b) (rows sorted). Pairs that are new start from zero. Returns (M, 3)."""
+    partner max(a, b) (rows sorted). Pairs that are new start from zero. Returns the
+    springs (M, 3) and whether each is not zero (M,) uint8."""
     out = np.zeros((partners.shape[0], 3))
+    live = np.zeros(partners.shape[0], dtype=np.uint8)
     n = offsets.shape[0] - 1
     for i in prange(n):
         ri = order[i]
@@ -109,10 +137,11 @@ def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, par
                     out[p, 0] = old_shear[q, 0]
                     out[p, 1] = old_shear[q, 1]
                     out[p, 2] = old_shear[q, 2]
+                    live[p] = (out[p, 0] != 0.0) or (out[p, 1] != 0.0) or (out[p, 2] != 0.0)
                     break
                 if old_partners[q] > b:
                     break
-    return out
+    return out, live
 
 
 def transpose_pairs(offsets, partners):

@@ -22,8 +22,9 @@ def cell_sort(pos, lo, inv_cell, dims):
     return order, np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
 
 
-def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
-    """All pairs (i < j) with |x_j - x_i| < r_i + r_j + skin, by a k-d tree."""
+def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin, capacity=0):
+    """All pairs (i < j) with |x_j - x_i| < r_i + r_j + skin, by a k-d tree (``capacity``,
+    the compiled kernel's hint, changes nothing here)."""
     n = pos.shape[0]
     if n < 2:
         return np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
@@ -41,7 +42,8 @@ def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin):
 def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, partners):
     """The tangential springs of the new half list, carried from the old one by pair: new
     row k was old row ``order[k]``; a pair keeps its spring when the same two grains were a
-    pair before, and starts from zero otherwise. Returns (M, 3)."""
+    pair before, and starts from zero otherwise. Returns the springs (M, 3) and whether each
+    is not zero (M,) uint8."""
     n = offsets.shape[0] - 1
     old_rows = np.repeat(np.arange(n), np.diff(old_offsets))
     new_rows = np.repeat(np.arange(n), np.diff(offsets))
@@ -50,13 +52,12 @@ def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, par
     a, b = order[new_rows], order[partners]
     new_keys = np.minimum(a, b) * n + np.maximum(a, b)
     out = np.zeros((partners.shape[0], 3))
-    if old_keys.size == 0 or new_keys.size == 0:
-        return out
-    sort = np.argsort(old_keys)
-    where = np.clip(np.searchsorted(old_keys[sort], new_keys), 0, old_keys.size - 1)
-    hit = old_keys[sort][where] == new_keys
-    out[hit] = old_shear[sort[where[hit]]]
-    return out
+    if old_keys.size and new_keys.size:
+        sort = np.argsort(old_keys)
+        where = np.clip(np.searchsorted(old_keys[sort], new_keys), 0, old_keys.size - 1)
+        hit = old_keys[sort][where] == new_keys
+        out[hit] = old_shear[sort[where[hit]]]
+    return out, np.any(out != 0.0, axis=1).astype(np.uint8)
 
 
 def transpose_pairs(offsets, partners):
