@@ -38,6 +38,12 @@ def test_verlet_list_equals_brute_force(backend, seed):
     assert np.all((np.diff(partners) > 0) | (np.diff(rows) != 0))  # each row ascending
     t_offsets, t_pairs = k.transpose_pairs(offsets, partners)
     assert np.all(partners[t_pairs] == np.repeat(np.arange(n), np.diff(t_offsets)))
+    # with a row capacity (one pass, or two when a row outgrows it): the same list
+    longest = int(np.diff(offsets).max())
+    for capacity in (longest, longest // 2, 4 * longest):
+        again = k.build_pairs(sp, sr, cell_start, grid.lo, grid.inv_cell, grid.dims, skin,
+                              capacity)
+        assert np.array_equal(again[0], offsets) and np.array_equal(again[1], partners)
 
 
 def test_cell_sort_is_the_same_permutation_on_both_backends():
