@@ -69,13 +69,18 @@ def main(argv=None) -> int:
     ap.add_argument("--backend", choices=["numba", "numpy"], default="numba")
     ap.add_argument("--json", action="store_true", help="print one JSON line")
     args = ap.parse_args(argv)
-    result = run(args.bed, args.steps, backend=args.backend, threads=args.threads)
-    if args.json:
+    print_result(run(args.bed, args.steps, backend=args.backend, threads=args.threads),
+                 args.json)
+    return 0
+
+
+def print_result(result: dict, as_json: bool) -> None:
+    """One JSON line, or one ``key: value`` line per entry."""
+    if as_json:
         print(json.dumps(result))
     else:
         for k, v in result.items():
             print(f"{k:>22}: {v}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ computes the same impact).
 from __future__ import annotations
 
 import argparse
-import json
 
 import dem_throughput
 
@@ -50,12 +49,7 @@ def main(argv=None) -> int:
     ap.add_argument("--raw-steps", type=int, default=2000)
     ap.add_argument("--json", action="store_true", help="print one JSON line")
     args = ap.parse_args(argv)
-    result = run(args.scale, args.farfield, args.raw_steps)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>22}: {v}")
+    dem_throughput.print_result(run(args.scale, args.farfield, args.raw_steps), args.json)
     return 0
 
 

@@ -146,7 +146,8 @@ def test_the_impact_law_table_is_the_solver_seen_in_the_stratums_frame(model, tm
     assert table[0][:3] == ["speed_in [m/s]", "theta_in [deg]", "v_n_in [m/s]"]
     assert len(table) == 5 and len(table[0]) == len(LAW_COLUMNS)
     assert main(["bimpam", "law", "--speeds", "-5", "--out", str(out)]) == 2
-    assert "--speeds must be positive, got -5 [m/s]" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--speeds must be positive and finite, got -5 [m/s] (entry 0)" in err
 
 
 def test_calibration_recovers_a_known_history():

@@ -19,7 +19,7 @@ BAD = [  # (arguments, what the message says); {tmp} is a fresh folder, {file} a
     (["bimpam", "--option", "tip_rounding=abc"], "--option tip_rounding must be a number"),
     (["bimpam", "--theta", "90"], "--theta must lie in [0, 90) deg, got 90 [deg]"),
     (["bimpam", "sweep", "--heights", "-1", "4.9", "--out", "{tmp}/sweep"],
-     "--heights must be positive, got -1 [m]"),
+     "--heights must be positive and finite, got -1 [m] (entry 0)"),
     (["stratum", "--size", "1", "1", "1", "--seed", "-1"], "--seed must be a whole number >= 0, got -1"),
     (["stratum", "--size", "1", "1", "1", "--mu0", "-0.2"], "--mu0 must be non-negative"),
 ]

@@ -279,16 +279,13 @@ def _bimpam(args) -> int:
         return _bimpam_sweep(args)
     if getattr(args, "action", None) == "law":
         return _bimpam_law(args)
-    from .errors import ParameterError
     from .macro import Launch
     from .summary import ImpactSummary
 
     if args.height is None and args.speed is None:
         args.height = constants.FALL_HEIGHT  # the reference test; Launch refuses both at once
-    for name in ("theta", "slope"):
-        value = getattr(args, name)
-        if not 0.0 <= value < 90.0:
-            raise ParameterError(f"--{name} must lie in [0, 90) deg, got {value:g} [deg]")
+    _check_inclinations("--theta", [args.theta])
+    _check_inclinations("--slope", [args.slope])
     model = _bimpam_model(args)
     launch = Launch(theta0=math.radians(args.theta), height=args.height, speed=args.speed,
                     spin=args.spin, slope=math.radians(args.slope))
@@ -318,9 +315,10 @@ def _bimpam(args) -> int:
 def _bimpam_sweep(args) -> int:
     import time
 
+    from .errors import check_positive
     from .macro import sweep
 
-    _check_positive_values("--heights", args.heights, "m")
+    check_positive("--heights", args.heights, "m")
     _check_inclinations("--thetas", args.thetas)
     model = _bimpam_model(args)
     start = time.perf_counter()
@@ -333,14 +331,6 @@ def _bimpam_sweep(args) -> int:
     return 0
 
 
-def _check_positive_values(flag: str, values, unit: str) -> None:
-    from .errors import ParameterError
-
-    for v in values:
-        if not (math.isfinite(v) and v > 0):
-            raise ParameterError(f"{flag} must be positive, got {v:g} [{unit}]")
-
-
 def _check_inclinations(flag: str, degrees) -> None:
     from .errors import ParameterError
 
@@ -350,11 +340,12 @@ def _check_inclinations(flag: str, degrees) -> None:
 
 
 def _bimpam_law(args) -> int:
+    from .errors import check_positive
     from .io import output_folder
     from .macro.impact_law import impact_law_table, write_law_csv
 
     _check_inclinations("--slope", [args.slope])
-    _check_positive_values("--speeds", args.speeds, "m/s")
+    check_positive("--speeds", args.speeds, "m/s")
     _check_inclinations("--thetas", args.thetas)
     path = Path(args.out)
     output_folder(path.parent, (path.name,), args.overwrite, option="--out's folder")

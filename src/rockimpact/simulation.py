@@ -93,30 +93,30 @@ class Snapshot:
     _energy: Callable[[], EnergyBudget] = field(repr=False)
     _coupled_energy: Callable[[], CoupledEnergy] = field(repr=False)
 
+    def _once(self, name: str, kind: type):
+        """Field ``name``: a function until first read, then the ``kind`` it returned."""
+        value = getattr(self, name)
+        if not isinstance(value, kind):
+            value = value()
+            setattr(self, name, value)
+        return value
+
     # the views are made on first use: a recorder of the block alone needs none of them
     @property
     def particles(self) -> ParticleState:
-        if not isinstance(self._particles, ParticleState):
-            self._particles = self._particles()
-        return self._particles
+        return self._once("_particles", ParticleState)
 
     @property
     def contacts(self) -> ContactState:
-        if not isinstance(self._contacts, ContactState):
-            self._contacts = self._contacts()
-        return self._contacts
+        return self._once("_contacts", ContactState)
 
     def energy(self) -> EnergyBudget:
         """The grains' and block's ledger [J]."""
-        if not isinstance(self._energy, EnergyBudget):
-            self._energy = self._energy()
-        return self._energy
+        return self._once("_energy", EnergyBudget)
 
     def coupled_energy(self) -> CoupledEnergy:
         """The ledger of grains, block and far field [J]."""
-        if not isinstance(self._coupled_energy, CoupledEnergy):
-            self._coupled_energy = self._coupled_energy()
-        return self._coupled_energy
+        return self._once("_coupled_energy", CoupledEnergy)
 
 
 class Simulation:

@@ -40,10 +40,8 @@ class GrainLedger:
     """The booked terms of the ledger: friction and damping dissipated [J], work of walls and
     of grains of prescribed motion on the grains [J], and the balance at the start."""
 
-    def __init__(self, kernels=None):
-        if kernels is None:
-            from . import reference as kernels
-        self.kernels = kernels  # grain_energies: Numba, or its NumPy twin
+    def __init__(self, kernels):
+        self.kernels = kernels  # grain_energies: Numba (dem.kernels), or its NumPy twin
         self.friction = 0.0
         self.damping = 0.0
         self.wall_work = 0.0

@@ -208,8 +208,7 @@ def build_far_field_mesh(dem_width: float, dem_depth: float, element_size: float
     def near(a, b):
         return np.abs(a - b) < tol
 
-    boundaries, (x, y, zz) = _outer_faces(mesh, half, half, z[0], tol)
-    boundary = mesh.boundary_facets()
+    boundaries, boundary, (x, y, zz) = _outer_faces(mesh, half, half, z[0], tol)
     in_plan = (np.abs(x) < b2 + tol) & (np.abs(y) < b2 + tol)
     boundaries["top"] = boundary[near(zz, 0.0) & ~in_plan]
     boundaries["interface"] = boundary[in_plan & (zz > -dem_depth - tol) & ~near(zz, 0.0)]
@@ -219,7 +218,7 @@ def build_far_field_mesh(dem_width: float, dem_depth: float, element_size: float
 def _outer_faces(mesh, half_x: float, half_y: float, bottom: float, tol: float):
     """The named outer faces of a mesh in [-half_x, half_x] x [-half_y, half_y] x
     [bottom, 0] [m] (the absorbing ones, one by one and together, and the whole of z = 0 as
-    ``top``), and the midpoints (3, k) of its boundary facets."""
+    ``top``), its boundary facets and their midpoints (3, k)."""
     boundary = mesh.boundary_facets()
     mid = mesh.p[:, mesh.facets[:, boundary]].mean(axis=1)
     x, y, z = mid
@@ -230,7 +229,7 @@ def _outer_faces(mesh, half_x: float, half_y: float, bottom: float, tol: float):
              "absorbing_bottom": np.abs(z - bottom) < tol, "top": np.abs(z) < tol}
     faces = {k: boundary[v].astype(np.int64) for k, v in named.items()}
     faces["absorbing"] = np.sort(np.concatenate([faces[k] for k in ABSORBING_FACES]))
-    return faces, mid
+    return faces, boundary, mid
 
 
 def build_box_mesh(width: float, depth: float, element_size: float,
@@ -263,7 +262,7 @@ def build_box_mesh(width: float, depth: float, element_size: float,
                                      axis(-depth, 0.0))
     if kind == "tet":
         mesh = mesh.to_meshtet()
-    boundaries, _ = _outer_faces(mesh, width / 2, length / 2, -depth, 1e-9 * h)
+    boundaries, _, _ = _outer_faces(mesh, width / 2, length / 2, -depth, 1e-9 * h)
     return FarFieldMesh(mesh, 0.0, 0.0, float(h), boundaries)
 
 

@@ -192,7 +192,7 @@ class ElasticFE(FarField):
         if name not in self._loads:
             raise ParameterError(f"no load named {name!r}; loads: {sorted(self._loads)}")
         del self._loads[name]
-        self._f_static = sum(self._loads.values(), np.zeros(self.n_dofs))
+        self._sum_loads()
 
     def loads(self) -> dict:
         """The constant loads by name, each per dof (3 nn,) [N] (read-only copies)."""
@@ -212,6 +212,10 @@ class ElasticFE(FarField):
         if f.shape != (self.n_dofs,) or not np.isfinite(f).all():
             raise ParameterError(f"load {name!r} must be finite with shape ({self.n_dofs},) [N]")
         self._loads[name] = f.copy()
+        self._sum_loads()
+
+    def _sum_loads(self):
+        """The constant load that every step applies: the sum of the named ones."""
         self._f_static = sum(self._loads.values(), np.zeros(self.n_dofs))
 
     def set_damping(self, absorber: Absorber | None) -> None:

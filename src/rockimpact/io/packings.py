@@ -83,9 +83,13 @@ def _set_aside(path: Path, error: Exception) -> None:
                   UnreadableCacheWarning, stacklevel=3)
 
 
+def _cached_path(parameters: dict, seed: int) -> Path:
+    return cache_folder() / f"{cache_key(parameters, seed)}.h5"
+
+
 def is_cached(generator, seed: int) -> bool:
     """Whether the packing of ``generator`` and ``seed`` is in the cache."""
-    return (cache_folder() / f"{cache_key(generator.parameters(), seed)}.h5").exists()
+    return _cached_path(generator.parameters(), seed).exists()
 
 
 def cached_packing(generator, seed: int, progress: bool = False):
@@ -93,7 +97,7 @@ def cached_packing(generator, seed: int, progress: bool = False):
 
     Returns (packing, report dict, cached: bool)."""
     parameters = generator.parameters()
-    path = cache_folder() / f"{cache_key(parameters, seed)}.h5"
+    path = _cached_path(parameters, seed)
     if path.exists():
         try:
             packing, _, report, _ = load_packing(path)

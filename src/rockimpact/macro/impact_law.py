@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, check_positive
 from .bimpam import BIMPAM
 
 
@@ -97,8 +97,7 @@ def impact_law_table(speeds, thetas_deg, slope: float = 0.0, spin_in: float = 0.
     NaN, for a normal impact), r_speed = ``|v_out| / |v_in|``."""
     speeds = np.asarray(speeds, dtype=float).ravel()
     thetas = np.asarray(thetas_deg, dtype=float).ravel()
-    if not (np.isfinite(speeds).all() and (speeds > 0).all()):
-        raise ParameterError(f"speeds must be positive [m/s], got {speeds.tolist()}")
+    check_positive("speeds", speeds, "m/s")
     if not (np.isfinite(thetas).all() and ((thetas >= 0) & (thetas < 90)).all()):
         raise ParameterError(f"inclinations must lie in [0, 90) [deg], got {thetas.tolist()}")
     speed, theta = (a.ravel() for a in np.meshgrid(speeds, np.radians(thetas), indexing="ij"))

@@ -129,6 +129,18 @@ def _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, ba
             o += 1
 
 
+@numba.njit(**_opts)
+def facet_contacts(pos, radius, cand_grain, cand_facet, vertices, triangles):
+    """The candidates' closest points, barycentric (n_c, 3) and in space (n_c, 3) [m], and
+    which of them are contacts (:func:`_facet_geometry`)."""
+    n_c = cand_grain.shape[0]
+    bary = np.empty((n_c, 3))
+    q = np.empty((n_c, 3))
+    touch = np.zeros(n_c, dtype=np.bool_)
+    _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, bary, q, touch)
+    return bary, q, touch
+
+
 @numba.njit(inline="always", **_opts)
 def _first_of_grain(cand_grain, c):
     """Index of the first candidate of grain ``cand_grain[c]`` (candidates are grouped by

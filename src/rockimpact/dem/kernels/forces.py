@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import prange
 
 from ...flags import FIXED, NO_ROTATION
-from .facets import _facet_geometry, _hand_over
+from .facets import _hand_over, facet_contacts
 
 # bound per law class by for_law(): the law's pair force and elastic energy (Numba)
 law_force = None
@@ -308,10 +307,7 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
     wall's power on the grains [W].
     """
     n_c = cand_grain.shape[0]
-    bary = np.empty((n_c, 3))
-    q = np.empty((n_c, 3))
-    touch = np.zeros(n_c, dtype=np.bool_)
-    _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, bary, q, touch)
+    bary, q, touch = facet_contacts(pos, radius, cand_grain, cand_facet, vertices, triangles)
     _hand_over(cand_grain, cand_facet, triangles, touch, shear)
     e_fric = 0.0
     e_damp = 0.0
@@ -382,13 +378,9 @@ def pair_elastic_energy(pos, radius, offsets, partners, shear, P):
 def facet_elastic_energy(pos, radius, cand_grain, cand_facet, shear, vertices, triangles, P):
     """Elastic energy stored in the contacts of grains with one facet wall [J] (the contacts
     as :func:`facet_forces` finds them)."""
-    n_c = cand_grain.shape[0]
-    bary = np.empty((n_c, 3))
-    q = np.empty((n_c, 3))
-    touch = np.zeros(n_c, dtype=np.bool_)
-    _facet_geometry(pos, radius, cand_grain, cand_facet, vertices, triangles, bary, q, touch)
+    _, q, touch = facet_contacts(pos, radius, cand_grain, cand_facet, vertices, triangles)
     total = 0.0
-    for c in range(n_c):
+    for c in range(cand_grain.shape[0]):
         if touch[c]:
             i = cand_grain[c]
             dx, dy, dz = q[c, 0] - pos[i, 0], q[c, 1] - pos[i, 1], q[c, 2] - pos[i, 2]

@@ -247,12 +247,15 @@ def check_theta0_degrees(name: str, degrees: float) -> None:
         raise ParameterError(f"{name} must lie in [0, 90) [deg], got {degrees:g} [deg]")
 
 
+#: The scene's keys that hold a number (of any unit): only these take a value with a unit.
+_NUMBER_KEYS = frozenset(f.name for f in fields(ImpactScene) if f.type == "float")
+
+
 def _with_unit(name: str, value):
     """A scene file's ``value`` of key ``name``: text such as "4.9 m" or "20 deg" for a
     number key becomes a number in the key's file unit (degrees for theta0, SI otherwise)."""
-    field_types = {f.name: f.type for f in fields(ImpactScene)}
     unit = "deg" if name == "theta0" else UNITS.get(name, "")
-    if not isinstance(value, str) or field_types.get(name) != "float" or not unit:
+    if not isinstance(value, str) or name not in _NUMBER_KEYS or not unit:
         return value
     return in_unit(name, value, unit)
 
