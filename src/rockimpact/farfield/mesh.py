@@ -32,9 +32,13 @@ ABSORBING_FACES = ("absorbing_xmin", "absorbing_xmax", "absorbing_ymin", "absorb
                    "absorbing_bottom")
 
 
-def _divides(length: float, h: float) -> bool:
-    n = length / h
-    return abs(n - round(n)) < 1e-9 * max(1.0, n) and round(n) >= 1
+def _check_divides(h: float, lengths) -> None:
+    """Refuse an element size ``h`` [m] that does not divide each (name, length [m]) of
+    ``lengths`` a whole number of times."""
+    for name, length in lengths:
+        n = length / h
+        if not (abs(n - round(n)) < 1e-9 * max(1.0, n) and round(n) >= 1):
+            raise ParameterError(f"element_size {h:g} m must divide {name} {length:g} [m]")
 
 
 @dataclass
@@ -155,10 +159,8 @@ def check_far_field_geometry(dem_width: float, dem_depth: float, element_size: f
         raise ParameterError(f"the far field must be at least one element thick: thickness "
                              f"{thickness:g} m is thinner than one element (element_size "
                              f"{h:g} m)")
-    for name, length in (("dem_width", dem_width), ("dem_depth", dem_depth),
-                         ("far-field thickness", thickness)):
-        if not _divides(length, h):
-            raise ParameterError(f"element_size {h:g} m must divide {name} {length:g} [m]")
+    _check_divides(h, (("dem_width", dem_width), ("dem_depth", dem_depth),
+                       ("far-field thickness", thickness)))
 
 
 def build_far_field_mesh(dem_width: float, dem_depth: float, element_size: float,
@@ -247,10 +249,7 @@ def build_box_mesh(width: float, depth: float, element_size: float,
     for name, value in (("width", width), ("length", length), ("depth", depth),
                         ("element_size", element_size)):
         check_positive(name, value, "m")
-    for name, value in (("width", width), ("length", length), ("depth", depth)):
-        if not _divides(value, element_size):
-            raise ParameterError(f"element_size {element_size:g} m must divide {name} "
-                                 f"{value:g} [m]")
+    _check_divides(element_size, (("width", width), ("length", length), ("depth", depth)))
     if kind not in ("hex", "tet"):
         raise ParameterError(f"kind must be 'hex' or 'tet', got {kind!r}")
     h = element_size
@@ -273,8 +272,7 @@ def build_column_mesh(length: float, element_size: float, width: float | None = 
     (z = 0), ``absorbing_bottom`` (= ``absorbing``) and ``sides``."""
     check_positive("length", length, "m")
     check_positive("element_size", element_size, "m")
-    if not _divides(length, element_size):
-        raise ParameterError(f"element_size {element_size:g} m must divide length {length:g} [m]")
+    _check_divides(element_size, (("length", length),))
     w = element_size if width is None else width
     n = int(round(length / element_size))
     mesh = skfem.MeshHex.init_tensor(np.array([0.0, w]), np.array([0.0, w]),
