@@ -22,32 +22,42 @@ BLOCK_UNITS = {"t": "s", "x": "m", "z": "m", "vx": "m/s", "vz": "m/s", "ax": "m/
 
 
 class Table:
-    """Rows appended one at a time, read as columns."""
+    """Rows appended one at a time (or given as one array), read as columns."""
 
     def __init__(self, columns, units=None):
         self.columns = tuple(columns)
         self.units = dict(units or {})
-        self._rows: list[tuple] = []
+        self._data = np.zeros((0, len(self.columns)))  # rows gathered so far
+        self._rows: list[tuple] = []                    # rows appended since
 
     @classmethod
     def from_array(cls, columns, data: np.ndarray, units=None) -> "Table":
-        """A table holding the rows of the 2-D array ``data`` (one column per name)."""
+        """A table holding (a copy of) the rows of the 2-D array ``data``, one column per
+        name."""
         table = cls(columns, units)
         if data.ndim != 2 or data.shape[1] != len(table.columns):
             raise ValueError(f"data of shape {data.shape} does not fit {len(table.columns)} columns")
-        table._rows = list(map(tuple, data.tolist()))
+        table._data = np.array(data, dtype=float)
         return table
 
     def append(self, *row) -> None:
+        if len(row) != len(self.columns):
+            raise ValueError(f"a row of {len(row)} values for {len(self.columns)} columns")
         self._rows.append(tuple(float(v) for v in row))
 
+    def _gathered(self) -> np.ndarray:
+        """All rows as one (n, columns) array (appended rows joined once)."""
+        if self._rows:
+            self._data = np.vstack([self._data, np.array(self._rows, dtype=float)])
+            self._rows = []
+        return self._data
+
     def __len__(self) -> int:
-        return len(self._rows)
+        return self._data.shape[0] + len(self._rows)
 
     def __getitem__(self, name: str) -> np.ndarray:
-        k = self.columns.index(name)
-        return np.array([r[k] for r in self._rows])
+        return self._gathered()[:, self.columns.index(name)].copy()
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        data = np.array(self._rows).reshape(-1, len(self.columns))
-        return {c: data[:, k] for k, c in enumerate(self.columns)}
+        data = self._gathered()
+        return {c: data[:, k].copy() for k, c in enumerate(self.columns)}

@@ -50,6 +50,12 @@ def warn_ledger(errors, what: str) -> None:
                       LedgerWarning, stacklevel=3)
 
 
+#: The kernel's history columns (``kernels.H_*``) in the order of :data:`COLUMNS`.
+_ORDER = [K.H_T, K.H_X, K.H_Z, K.H_VX, K.H_VZ, K.H_AX, K.H_AZ, K.H_ROT, K.H_SPIN, K.H_FZ,
+          K.H_FX, K.H_TY, K.H_XI, K.H_HN, K.H_MN, K.H_F, K.H_V, K.H_H, K.H_M, K.H_UV, K.H_S,
+          K.H_LAM, K.H_A, K.H_SL]
+assert len(_ORDER) == len(COLUMNS) == K.N_H
+
 _END = {K.END_SEPARATION: "separation", K.END_REST: "rest", K.END_TIME_LIMIT: "time_limit"}
 
 
@@ -210,11 +216,7 @@ class BIMPAM(Macroelement):
                 break
             rows *= 2
         check_status(summ, f"the impact {launch}")
-        data = hist[: int(summ[K.S_ROWS])]
-        order = [K.H_T, K.H_X, K.H_Z, K.H_VX, K.H_VZ, K.H_AX, K.H_AZ, K.H_ROT, K.H_SPIN, K.H_FZ,
-                 K.H_FX, K.H_TY, K.H_XI, K.H_HN, K.H_MN, K.H_F, K.H_V, K.H_H, K.H_M, K.H_UV,
-                 K.H_S, K.H_LAM, K.H_A, K.H_SL]
-        table = Table.from_array(COLUMNS, data[:, order], UNITS)
+        table = Table.from_array(COLUMNS, hist[: int(summ[K.S_ROWS]), _ORDER], UNITS)
         summary = summary_from_vector(summ, lau, self.block.mass, self.dt)
         warn_ledger(summary.energy_error, f"the launch {launch}")
         return ImpactResult(table, summary, ledger_from_vector(summ), launch)

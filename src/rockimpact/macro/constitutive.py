@@ -115,32 +115,34 @@ def overstress(V, H, M, vm, width, rho_c, sliding, p):
         return F_BIG, 1.0, 0.0, 0.0
     if sliding:  # the penetration mechanism alone: the tip of the family
         return xi / rho_c - 1.0, 1.0, 0.0, 0.0
-    h = H / (p[P_MU] * vm)
-    m = M / (p[P_PSI] * width * vm)
-    beta = p[P_BETA]
+    # (the call is latency-bound: few divisions on the chain, one power)
+    mu, psi, beta, tip = p[P_MU], p[P_PSI], p[P_BETA], p[P_TIP]
+    h = H / (mu * vm)
+    m = M / (psi * width * vm)
     r = math.sqrt(h * h + m * m) / xi
     if r == 0.0:
         return xi / rho_c - 1.0, 1.0, 0.0, 0.0
     # tip rounding r_e = sqrt(r^2 + r0^2) - r0 (option; r0 = 0 is the family itself)
-    root = math.sqrt(r * r + p[P_TIP] * p[P_TIP])
-    r_e = root - p[P_TIP]
+    root = math.sqrt(r * r + tip * tip)
+    r_e = root - tip
+    w = 2.0 * r_e / root  # d(r_e^2)/d(r^2) times 2
     if r_e >= 1.0:
         F = F_BIG
-        f_xi = -2.0 * xi * r_e * r * r / root
+        f_xi = -w * xi * r * r
     else:
         t = r_e ** (1.0 / beta)
-        rho = xi / (1.0 - t)
-        F = rho / rho_c - 1.0
-        f_xi = (-2.0 * xi * r_e * r * r / root
-                + 2.0 * beta * xi * xi * t ** (2.0 * beta - 1.0) / rho)
+        F = xi / ((1.0 - t) * rho_c) - 1.0  # rho = xi / (1 - t)
+        # 2 beta xi^2 t^(2 beta - 1) / rho = 2 beta xi (1 - t) r_e^2 / t
+        f_xi = -w * xi * r * r + 2.0 * beta * xi * (1.0 - t) * (r_e * r_e / t)
     if p[P_POTENTIAL] == 1.0 and f_xi < 0.0:  # no plastic heave
         f_xi = 0.0
-    f_h = 2.0 * r_e / root * h / p[P_MU]
-    f_m = 2.0 * r_e / root * m / p[P_PSI]
+    f_h = w * h / mu
+    f_m = w * m / psi
     norm = math.sqrt(f_xi * f_xi + f_h * f_h + f_m * f_m)
     if norm == 0.0:
         return F, 1.0, 0.0, 0.0
-    return F, f_xi / norm, f_h / norm, f_m / norm
+    inv = 1.0 / norm
+    return F, f_xi * inv, f_h * inv, f_m * inv
 
 
 @kernel
@@ -241,13 +243,20 @@ def return_map(F_tr, nv, ns, nr, F0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c
 
 
 @kernel
-def residual4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, scale, p):
+def flow_residual(V, H, M, Fs, F, nv, ns, nr, g, Vtr, Htr, Mtr, k1, k2, k3, width, scale):
     """Backward-Euler Perzyna residual in (Q, F) (spec §4 step 4; k = dt K_eff), scaled:
-    (Q - Q_tr + k g(F) n(Q)) over the norm of Q_tr (M over B) and F(Q) - F."""
-    F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
-    g = plastic_speed(max(Fs, 0.0), width, radius, p)
+    (Q - Q_tr + k g n) over the norm of Q_tr (M over B) and F(Q) - F, from the overstress
+    F(Q) and direction n(Q) at Q and the rate g = g(F)."""
     return ((V - Vtr + k1 * g * nv) / scale, (H - Htr + k2 * g * ns) / scale,
             (M - Mtr + k3 * g * nr / width) / (scale * width), F - Fs)
+
+
+@kernel
+def flow_state(V, H, M, Fs, vm, width, rho_c, radius, p):
+    """What the residual needs at (V, H, M, F): the overstress F(Q), the flow direction
+    n(Q) and the plastic rate g(F)."""
+    F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
+    return F, nv, ns, nr, plastic_speed(max(Fs, 0.0), width, radius, p)
 
 
 @kernel
@@ -279,53 +288,68 @@ def solve4(J, x):
 @kernel
 def newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J, p):
     """Newton on the four unknowns (V, H, M, F) of the implicit update, finite-difference
-    Jacobian, backtracking line search (spec §4 step 4). Returns (V, H, M, F, ok)."""
+    Jacobian, backtracking line search (spec §4 step 4). Returns (V, H, M, F, n_v, n_s,
+    n_r, ok), n the flow direction at the returned Q."""
     scale = math.sqrt(Vtr * Vtr + Htr * Htr + (Mtr / width) ** 2)
     x = np.empty(4)
-    r = residual4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, scale, p)
+    F, nv, ns, nr, g = flow_state(V, H, M, Fs, vm, width, rho_c, radius, p)
+    r = flow_residual(V, H, M, Fs, F, nv, ns, nr, g, Vtr, Htr, Mtr, k1, k2, k3, width, scale)
     norm = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2 + r[3] ** 2)
     for _ in range(MAX_NEWTON):
         if norm <= p[P_TOL]:
-            return V, H, M, Fs, True
+            return V, H, M, Fs, nv, ns, nr, True
+        # finite-difference Jacobian: a step in Q leaves g(F) as it is and a step in F
+        # leaves F(Q) and n(Q), so each column evaluates only the part that moves
         steps = (1e-7 * scale, 1e-7 * scale, 1e-7 * scale * width, 1e-7 * (1.0 + Fs))
         for j in range(4):
-            q = residual4(V + (steps[0] if j == 0 else 0.0), H + (steps[1] if j == 1 else 0.0),
-                          M + (steps[2] if j == 2 else 0.0), Fs + (steps[3] if j == 3 else 0.0),
-                          Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, scale, p)
+            Vj = V + (steps[0] if j == 0 else 0.0)
+            Hj = H + (steps[1] if j == 1 else 0.0)
+            Mj = M + (steps[2] if j == 2 else 0.0)
+            Fj = Fs + (steps[3] if j == 3 else 0.0)
+            Fq, mv, ms, mr, gq = F, nv, ns, nr, g
+            if j < 3:
+                Fq, mv, ms, mr = overstress(Vj, Hj, Mj, vm, width, rho_c, False, p)
+            else:
+                gq = plastic_speed(max(Fj, 0.0), width, radius, p)
+            q = flow_residual(Vj, Hj, Mj, Fj, Fq, mv, ms, mr, gq, Vtr, Htr, Mtr, k1, k2, k3,
+                              width, scale)
             for i in range(4):
                 J[i, j] = (q[i] - r[i]) / steps[j]
         for i in range(4):
             J[i, 4] = -r[i]
         if not solve4(J, x):
-            return V, H, M, Fs, False
+            return V, H, M, Fs, nv, ns, nr, False
         step = 1.0
         ok = False
         for _ls in range(30):
             Vn, Hn, Mn = V + step * x[0], H + step * x[1], M + step * x[2]
             Fn = max(Fs + step * x[3], 0.0)
-            q = residual4(Vn, Hn, Mn, Fn, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius,
-                          scale, p)
+            Ft, mv, ms, mr, gt = flow_state(Vn, Hn, Mn, Fn, vm, width, rho_c, radius, p)
+            q = flow_residual(Vn, Hn, Mn, Fn, Ft, mv, ms, mr, gt, Vtr, Htr, Mtr, k1, k2, k3,
+                              width, scale)
             trial = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
             if math.isfinite(trial) and trial <= (1.0 - 1e-4 * step) * norm:
                 ok = True
                 break
             step *= 0.5
         if not ok:
-            return V, H, M, Fs, False
+            return V, H, M, Fs, nv, ns, nr, False
         V, H, M, Fs, r, norm = Vn, Hn, Mn, Fn, q, trial
-    return V, H, M, Fs, norm <= p[P_TOL]
+        F, nv, ns, nr, g = Ft, mv, ms, mr, gt
+    return V, H, M, Fs, nv, ns, nr, norm <= p[P_TOL]
 
 
 @kernel
-def plastic_return(F_tr, V0, H0, M0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius,
+def plastic_return(trial, V0, H0, M0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius,
                    sliding, frozen, c, J, p):
     """The implicit viscoplastic update. Along the penetration axis (vertical impact) or
     while sliding the flow direction is fixed and a bracketed scalar solve is exact;
     otherwise Newton on (V, H, M, F), from the last state while the soil flows, else from
     the frozen-direction estimate. ``frozen`` accepts that estimate (last resort).
+    ``trial`` is the overstress and direction at Q_tr (:func:`overstress`).
     Returns (V, H, M, F, n_v, n_s, n_r, ok), n the direction of the plastic increment;
     counts frozen updates in c."""
-    nv, ns, nr = overstress(Vtr, Htr, Mtr, vm, width, rho_c, sliding, p)[1:]
+    F_tr, nv, ns, nr = trial
     fixed = sliding or (ns == 0.0 and nr == 0.0 and H0 == 0.0 and M0 == 0.0)
     flowing = V0 > 0.0 and c[C_F] > 0.0
     if flowing and not fixed and p[P_DIRECTION] == 1.0:  # explicit direction
@@ -345,10 +369,7 @@ def plastic_return(F_tr, V0, H0, M0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c
             V, H, M, Fs = Vtr, Htr, Mtr, min(F_tr, 1.0)
     else:
         V, H, M, Fs = V0, H0, M0, c[C_F]
-    V, H, M, Fs, ok = newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c,
-                              radius, J, p)
-    nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)[1:]
-    return V, H, M, Fs, nv, ns, nr, ok
+    return newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J, p)
 
 
 @kernel
@@ -382,11 +403,11 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, r0, u_v, a, width, r
     # sliding when the Nova-Montrasio return finds no admissible state inside the cone
     # |H| < mu V (spec §2.9), or (option "trial") as soon as the trial leaves the cone
     sliding = p[P_SLIDE_TEST] == 1.0 and abs(Htr) >= p[P_MU] * Vtr
-    F = overstress(Vtr, Htr, Mtr, vm, width, rho_c, sliding, p)[0]
+    trial = overstress(Vtr, Htr, Mtr, vm, width, rho_c, sliding, p)
     V, H, M, Fs = Vtr, Htr, Mtr, 0.0
     nv, ns, nr = 1.0, 0.0, 0.0
-    if F > 0.0 and not sliding:
-        V, H, M, Fs, nv, ns, nr, ok = plastic_return(F, V0, H0, M0, Vtr, Htr, Mtr, e1 * dt,
+    if trial[0] > 0.0 and not sliding:
+        V, H, M, Fs, nv, ns, nr, ok = plastic_return(trial, V0, H0, M0, Vtr, Htr, Mtr, e1 * dt,
                                                      e2 * dt, e3 * dt, vm, width, rho_c, radius,
                                                      False, frozen, c, J, p)
         if not ok and not may_slide:
@@ -395,10 +416,10 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, r0, u_v, a, width, r
         if sliding:
             c[C_SLIDES] += 1.0
     if sliding:
-        F = overstress(Vtr, Htr, Mtr, vm, width, rho_c, True, p)[0]
+        trial = overstress(Vtr, Htr, Mtr, vm, width, rho_c, True, p)
         V, H, M, Fs = Vtr, math.copysign(p[P_MU] * Vtr, Htr), Mtr, 0.0
-        if F > 0.0 and p[P_SLIDING] == 0.0:
-            V, H, M, Fs, nv, ns, nr, ok = plastic_return(F, V0, H0, M0, Vtr, Htr, Mtr,
+        if trial[0] > 0.0 and p[P_SLIDING] == 0.0:
+            V, H, M, Fs, nv, ns, nr, ok = plastic_return(trial, V0, H0, M0, Vtr, Htr, Mtr,
                                                          e1 * dt, e2 * dt, e3 * dt, vm, width,
                                                          rho_c, radius, True, frozen, c, J, p)
             if not ok:
