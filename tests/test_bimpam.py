@@ -269,3 +269,40 @@ def test_labiouse_modulus_inverts_the_peak_force():
 
     f = labiouse_peak_force(4.9, 850.0, 0.45, 15e6)
     assert labiouse_modulus(float(f), 4.9, 850.0, 0.45) == pytest.approx(15e6, rel=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_the_newton_jacobian_is_the_derivative_of_the_overstress_and_rate(backend):
+    """overstress_slopes and plastic_speed_slope against central differences, over random
+    loads inside the cone, with and without tip rounding and the no-heave potential."""
+    from rockimpact.macro import constitutive
+    from rockimpact.macro import reference
+
+    C = constitutive if backend == "numba" else reference.constitutive
+    rng = np.random.default_rng(3)
+    p = BIMPAM()._p()
+    vm, width, rho_c, checked = 3e5, 0.5, 0.8, 0
+    for tip in (0.0, 0.05):
+        for potential in (0.0, 1.0):
+            p[C.P_TIP], p[C.P_POTENTIAL] = tip, potential
+            for _ in range(40):
+                V = rng.uniform(0.05, 1.0) * vm * rho_c
+                q = np.array([V, rng.uniform(-0.5, 0.5) * V * p[C.P_MU],
+                              rng.uniform(-0.5, 0.5) * V * p[C.P_PSI] * width])
+                F, nv, ns, nr, dF, dn, exact = C.overstress_slopes(*q, vm, width, rho_c, p)
+                assert exact
+                for j in range(3):
+                    step = np.zeros(3)
+                    step[j] = 1e-6 * (abs(q[j]) + 1e-3 * V)
+                    up = np.array(C.overstress(*(q + step), vm, width, rho_c, False, p))
+                    down = np.array(C.overstress(*(q - step), vm, width, rho_c, False, p))
+                    numeric = (up - down) / (2 * step[j])
+                    analytic = np.array([dF[j], dn[j], dn[3 + j], dn[6 + j]])
+                    assert np.allclose(analytic, numeric, rtol=1e-5,
+                                       atol=1e-5 * np.abs(numeric).max()), (tip, potential, j)
+                    checked += 1
+    assert checked == 480
+    for F in (0.1, 0.79, 0.81, 2.0, 5.0):  # both branches of the exponential nucleus
+        numeric = (C.plastic_speed(F * (1 + 1e-7), width, 0.45, p)
+                   - C.plastic_speed(F * (1 - 1e-7), width, 0.45, p)) / (2e-7 * F)
+        assert C.plastic_speed_slope(F, width, 0.45, p) == pytest.approx(numeric, rel=1e-5)

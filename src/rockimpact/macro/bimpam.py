@@ -210,7 +210,7 @@ class BIMPAM(Macroelement):
         summ = np.zeros(K.N_S)
         rows = int(min(self.t_max, 0.2) / self.dt) + 2
         while True:
-            hist = np.zeros((rows, K.N_H))
+            hist = np.empty((rows, K.N_H))  # the kernel writes the rows it records
             self._kernels.integrate(p, blk, lau, ctl, hist, summ)
             if int(summ[K.S_STATUS]) != K.HISTORY_FULL:
                 break

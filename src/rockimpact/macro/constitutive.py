@@ -146,6 +146,89 @@ def overstress(V, H, M, vm, width, rho_c, sliding, p):
 
 
 @kernel
+def overstress_slopes(V, H, M, vm, width, rho_c, p):
+    """:func:`overstress` off the sliding branch with its derivatives with respect to
+    Q = (V, H, M): (F, n_v, n_s, n_r, dF/dQ (3), dn/dQ (9, row i = n_i), exact). With
+    u = (xi, h, m) = (V/V_M, H/(mu V_M), M/(psi B V_M)), r = |(h, m)|/xi, the gradient
+    f = (xi phi(r), w(r) h/mu, w(r) m/psi), w = 2 r_e/root, phi = 2 beta (1 - t) r_e^2/t
+    - w r^2, t = r_e^(1/beta), and n = f/|f|, so dn = (I - n n^T) df/|f|. ``exact`` is False
+    on the branches where F or n is a constant or a limit (xi <= 0, r = 0, outside the
+    cone, |f| = 0): the caller differentiates there by finite differences."""
+    z3 = (0.0, 0.0, 0.0)
+    z9 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
+    mu, psi, beta, tip = p[P_MU], p[P_PSI], p[P_BETA], p[P_TIP]
+    xi = V / vm
+    h = H / (mu * vm)
+    m = M / (psi * width * vm)
+    rr = math.sqrt(h * h + m * m)
+    if xi <= 0.0 or rr == 0.0:
+        return F, nv, ns, nr, z3, z9, False
+    r = rr / xi
+    root = math.sqrt(r * r + tip * tip)
+    r_e = root - tip
+    if r_e >= 1.0:
+        return F, nv, ns, nr, z3, z9, False
+    w = 2.0 * r_e / root
+    dre = r / root                              # d r_e / d r
+    dw = 2.0 * r * tip / (root * root * root)   # d w / d r
+    t = r_e ** (1.0 / beta)
+    dt = t / (beta * r_e) * dre
+    q = r_e * r_e / t
+    dq = 2.0 * r_e * dre / t - q * dt / t
+    phi = -w * r * r + 2.0 * beta * (1.0 - t) * q
+    dphi = -(dw * r * r + 2.0 * w * r) + 2.0 * beta * (-dt * q + (1.0 - t) * dq)
+    r_u = (-r / xi, h / (rr * xi), m / (rr * xi))   # d r / d (xi, h, m)
+    u_q = (1.0 / vm, 1.0 / (mu * vm), 1.0 / (psi * width * vm))  # d u_j / d Q_j
+    f_xi = xi * phi
+    heave = not (p[P_POTENTIAL] == 1.0 and f_xi < 0.0)
+    if not heave:
+        f_xi = 0.0
+    f_h = w * h / mu
+    f_m = w * m / psi
+    norm = math.sqrt(f_xi * f_xi + f_h * f_h + f_m * f_m)
+    if norm == 0.0:
+        return F, nv, ns, nr, z3, z9, False
+    slope = xi / ((1.0 - t) * (1.0 - t) * rho_c) * dt  # dF/dr at fixed xi
+    dF = ((1.0 / ((1.0 - t) * rho_c) + slope * r_u[0]) * u_q[0], slope * r_u[1] * u_q[1],
+          slope * r_u[2] * u_q[2])
+    # df_k / dQ_j, rows k = xi, h, m
+    d_xi = (((phi + xi * dphi * r_u[0]) * u_q[0], xi * dphi * r_u[1] * u_q[1],
+             xi * dphi * r_u[2] * u_q[2]) if heave else z3)
+    d_h = (dw * r_u[0] * h / mu * u_q[0], (dw * r_u[1] * h + w) / mu * u_q[1],
+           dw * r_u[2] * h / mu * u_q[2])
+    d_m = (dw * r_u[0] * m / psi * u_q[0], dw * r_u[1] * m / psi * u_q[1],
+           (dw * r_u[2] * m + w) / psi * u_q[2])
+    # dn_i/dQ_j = (df_i/dQ_j - n_i (n . df/dQ_j)) / |f|
+    nd = (nv * d_xi[0] + ns * d_h[0] + nr * d_m[0], nv * d_xi[1] + ns * d_h[1] + nr * d_m[1],
+          nv * d_xi[2] + ns * d_h[2] + nr * d_m[2])
+    inv = 1.0 / norm
+    dn = ((d_xi[0] - nv * nd[0]) * inv, (d_xi[1] - nv * nd[1]) * inv,
+          (d_xi[2] - nv * nd[2]) * inv,
+          (d_h[0] - ns * nd[0]) * inv, (d_h[1] - ns * nd[1]) * inv, (d_h[2] - ns * nd[2]) * inv,
+          (d_m[0] - nr * nd[0]) * inv, (d_m[1] - nr * nd[1]) * inv, (d_m[2] - nr * nd[2]) * inv)
+    return F, nv, ns, nr, dF, dn, True
+
+
+@kernel
+def plastic_speed_slope(F, width, radius, p):
+    """d g / d F of :func:`plastic_speed` [m/s] (0 for F <= 0)."""
+    if F <= 0.0:
+        return 0.0
+    length = radius if p[P_LENGTH] == 0.0 else width
+    if p[P_NUCLEUS] == 0.0:
+        x = p[P_D1] * (F - p[P_D2])
+        if x <= 0.0:
+            return length * p[P_CV]
+        if x >= EXP_CAP:
+            return length * p[P_CV]
+        return length * (p[P_CV] + p[P_GAMMA_V] * p[P_D1] * math.exp(x))
+    if F >= F_BIG:
+        return 0.0
+    return length * p[P_GAMMA_V] * p[P_D2] * F ** (p[P_D2] - 1.0)
+
+
+@kernel
 def plastic_speed(F, width, radius, p):
     """Perzyna plastic rate magnitude L gamma_v Phi(F) [m/s] (spec §2.8). Nucleus G1:
     gamma_v Phi = c_v F + gamma_v (exp(Delta1 <F - Delta2>) - 1); G2: gamma_v F^Delta2.
@@ -252,14 +335,6 @@ def flow_residual(V, H, M, Fs, F, nv, ns, nr, g, Vtr, Htr, Mtr, k1, k2, k3, widt
 
 
 @kernel
-def flow_state(V, H, M, Fs, vm, width, rho_c, radius, p):
-    """What the residual needs at (V, H, M, F): the overstress F(Q), the flow direction
-    n(Q) and the plastic rate g(F)."""
-    F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
-    return F, nv, ns, nr, plastic_speed(max(Fs, 0.0), width, radius, p)
-
-
-@kernel
 def solve4(J, x):
     """Solve J[:, :4] x = J[:, 4] (4x4, Gaussian elimination with partial pivoting, in
     place); False when singular."""
@@ -286,35 +361,68 @@ def solve4(J, x):
 
 
 @kernel
+def fd_jacobian(V, H, M, Fs, F, nv, ns, nr, g, r, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c,
+                radius, scale, J, p):
+    """The finite-difference Jacobian of :func:`flow_residual` at (V, H, M, F), whose
+    residual is ``r`` and flow state (F, n, g), into J[:, :4]: where the overstress has no
+    slopes (:func:`overstress_slopes`). A step in Q leaves g(F) as it is and a step in F
+    leaves F(Q) and n(Q), so each column evaluates only what moves."""
+    steps = (1e-7 * scale, 1e-7 * scale, 1e-7 * scale * width, 1e-7 * (1.0 + Fs))
+    for j in range(4):
+        Vj = V + (steps[0] if j == 0 else 0.0)
+        Hj = H + (steps[1] if j == 1 else 0.0)
+        Mj = M + (steps[2] if j == 2 else 0.0)
+        Fj = Fs + (steps[3] if j == 3 else 0.0)
+        Fq, mv, ms, mr, gq = F, nv, ns, nr, g
+        if j < 3:
+            Fq, mv, ms, mr = overstress(Vj, Hj, Mj, vm, width, rho_c, False, p)
+        else:
+            gq = plastic_speed(max(Fj, 0.0), width, radius, p)
+        q = flow_residual(Vj, Hj, Mj, Fj, Fq, mv, ms, mr, gq, Vtr, Htr, Mtr, k1, k2, k3, width,
+                          scale)
+        for i in range(4):
+            J[i, j] = (q[i] - r[i]) / steps[j]
+
+
+@kernel
+def exact_jacobian(nv, ns, nr, dF, dn, g, dg, k1, k2, k3, width, scale, J):
+    """The Jacobian of :func:`flow_residual` with respect to (V, H, M, F) into J[:, :4],
+    from the slopes of the overstress and direction (dF, dn) and of the rate (dg)."""
+    k = (k1, k2, k3)
+    n = (nv, ns, nr)
+    rows = (scale, scale, scale * width)
+    per = (1.0, 1.0, 1.0 / width)  # the moment row carries k3 g n_r / B
+    for i in range(3):
+        for j in range(3):
+            J[i, j] = ((1.0 if i == j else 0.0) + k[i] * g * dn[3 * i + j] * per[i]) / rows[i]
+        J[i, 3] = k[i] * dg * n[i] * per[i] / rows[i]
+    for j in range(3):
+        J[3, j] = dF[j]
+    J[3, 3] = -1.0
+
+
+@kernel
 def newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J, p):
-    """Newton on the four unknowns (V, H, M, F) of the implicit update, finite-difference
-    Jacobian, backtracking line search (spec §4 step 4). Returns (V, H, M, F, n_v, n_s,
-    n_r, ok), n the flow direction at the returned Q."""
+    """Newton on the four unknowns (V, H, M, F) of the implicit update (spec §4 step 4):
+    the exact Jacobian (:func:`exact_jacobian`; finite differences where the overstress
+    has no slopes), backtracking line search. Returns (V, H, M, F, n_v, n_s, n_r, ok), n
+    the flow direction at the returned Q."""
     scale = math.sqrt(Vtr * Vtr + Htr * Htr + (Mtr / width) ** 2)
     x = np.empty(4)
-    F, nv, ns, nr, g = flow_state(V, H, M, Fs, vm, width, rho_c, radius, p)
+    F, nv, ns, nr, dF, dn, exact = overstress_slopes(V, H, M, vm, width, rho_c, p)
+    g = plastic_speed(max(Fs, 0.0), width, radius, p)
     r = flow_residual(V, H, M, Fs, F, nv, ns, nr, g, Vtr, Htr, Mtr, k1, k2, k3, width, scale)
     norm = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2 + r[3] ** 2)
     for _ in range(MAX_NEWTON):
         if norm <= p[P_TOL]:
             return V, H, M, Fs, nv, ns, nr, True
-        # finite-difference Jacobian: a step in Q leaves g(F) as it is and a step in F
-        # leaves F(Q) and n(Q), so each column evaluates only the part that moves
-        steps = (1e-7 * scale, 1e-7 * scale, 1e-7 * scale * width, 1e-7 * (1.0 + Fs))
-        for j in range(4):
-            Vj = V + (steps[0] if j == 0 else 0.0)
-            Hj = H + (steps[1] if j == 1 else 0.0)
-            Mj = M + (steps[2] if j == 2 else 0.0)
-            Fj = Fs + (steps[3] if j == 3 else 0.0)
-            Fq, mv, ms, mr, gq = F, nv, ns, nr, g
-            if j < 3:
-                Fq, mv, ms, mr = overstress(Vj, Hj, Mj, vm, width, rho_c, False, p)
-            else:
-                gq = plastic_speed(max(Fj, 0.0), width, radius, p)
-            q = flow_residual(Vj, Hj, Mj, Fj, Fq, mv, ms, mr, gq, Vtr, Htr, Mtr, k1, k2, k3,
-                              width, scale)
-            for i in range(4):
-                J[i, j] = (q[i] - r[i]) / steps[j]
+        if exact:
+            exact_jacobian(nv, ns, nr, dF, dn, g, plastic_speed_slope(max(Fs, 0.0), width,
+                                                                      radius, p),
+                           k1, k2, k3, width, scale, J)
+        else:
+            fd_jacobian(V, H, M, Fs, F, nv, ns, nr, g, r, Vtr, Htr, Mtr, k1, k2, k3, vm, width,
+                        rho_c, radius, scale, J, p)
         for i in range(4):
             J[i, 4] = -r[i]
         if not solve4(J, x):
@@ -324,7 +432,8 @@ def newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J,
         for _ls in range(30):
             Vn, Hn, Mn = V + step * x[0], H + step * x[1], M + step * x[2]
             Fn = max(Fs + step * x[3], 0.0)
-            Ft, mv, ms, mr, gt = flow_state(Vn, Hn, Mn, Fn, vm, width, rho_c, radius, p)
+            Ft, mv, ms, mr, dFt, dnt, exact_t = overstress_slopes(Vn, Hn, Mn, vm, width, rho_c, p)
+            gt = plastic_speed(Fn, width, radius, p)
             q = flow_residual(Vn, Hn, Mn, Fn, Ft, mv, ms, mr, gt, Vtr, Htr, Mtr, k1, k2, k3,
                               width, scale)
             trial = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
@@ -335,7 +444,7 @@ def newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J,
         if not ok:
             return V, H, M, Fs, nv, ns, nr, False
         V, H, M, Fs, r, norm = Vn, Hn, Mn, Fn, q, trial
-        F, nv, ns, nr, g = Ft, mv, ms, mr, gt
+        F, nv, ns, nr, dF, dn, exact, g = Ft, mv, ms, mr, dFt, dnt, exact_t, gt
     return V, H, M, Fs, nv, ns, nr, norm <= p[P_TOL]
 
 
