@@ -48,10 +48,12 @@ MAX_NEWTON = 40
 SUBSTEPS = (1, 4, 16, 64)
 
 # constitutive state (array ``c``): spring forces, total forces, hardening, plastic
-# displacements, and the work ledger of the soil
+# displacements, and the work ledger of the soil; the last Newton solution's change of
+# (V, H, M, F), the predictor of the next
 (C_VS, C_HS, C_MS, C_V, C_H, C_M, C_LAM, C_SVP, C_TVP, C_WVP, C_WRAD, C_WSLIP,
- C_EEL, C_F, C_FROZEN, C_XI, C_HN, C_MN, C_SLIDING, C_SLIDES) = range(20)
-N_C = 20
+ C_EEL, C_F, C_FROZEN, C_XI, C_HN, C_MN, C_SLIDING, C_SLIDES, C_PV, C_PH, C_PM,
+ C_PF) = range(24)
+N_C = 24
 
 
 @kernel
@@ -453,8 +455,9 @@ def plastic_return(trial, V0, H0, M0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_
                    sliding, frozen, c, J, p):
     """The implicit viscoplastic update. Along the penetration axis (vertical impact) or
     while sliding the flow direction is fixed and a bracketed scalar solve is exact;
-    otherwise Newton on (V, H, M, F), from the last state while the soil flows, else from
-    the frozen-direction estimate. ``frozen`` accepts that estimate (last resort).
+    otherwise Newton on (V, H, M, F), from the last state moved by the last solution's
+    change while the soil flows (a linear predictor), else from the frozen-direction
+    estimate. ``frozen`` accepts that estimate (last resort).
     ``trial`` is the overstress and direction at Q_tr (:func:`overstress`).
     Returns (V, H, M, F, n_v, n_s, n_r, ok), n the direction of the plastic increment;
     counts frozen updates in c."""
@@ -477,8 +480,17 @@ def plastic_return(trial, V0, H0, M0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_
         if not ok:
             V, H, M, Fs = Vtr, Htr, Mtr, min(F_tr, 1.0)
     else:
-        V, H, M, Fs = V0, H0, M0, c[C_F]
-    return newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J, p)
+        V, H, M, Fs, nv, ns, nr, ok = newton4(V0 + c[C_PV], H0 + c[C_PH], M0 + c[C_PM],
+                                              max(c[C_F] + c[C_PF], 0.0), Vtr, Htr, Mtr, k1,
+                                              k2, k3, vm, width, rho_c, radius, J, p)
+        if ok:
+            c[C_PV], c[C_PH], c[C_PM], c[C_PF] = V - V0, H - H0, M - M0, Fs - c[C_F]
+            return V, H, M, Fs, nv, ns, nr, ok
+        V, H, M, Fs = V0, H0, M0, c[C_F]  # the predictor led astray: from the last state
+    V, H, M, Fs, nv, ns, nr, ok = newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width,
+                                          rho_c, radius, J, p)
+    c[C_PV], c[C_PH], c[C_PM], c[C_PF] = V - V0, H - H0, M - M0, Fs - c[C_F]
+    return V, H, M, Fs, nv, ns, nr, ok
 
 
 @kernel
@@ -498,7 +510,8 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, r0, u_v, a, width, r
         V0, H0, M0 = c[C_V], c[C_H], c[C_M]
     if Vtr <= 0.0:  # unilateral contact (spec §2.12)
         separated = du < 0.0
-        for k in (C_VS, C_HS, C_MS, C_V, C_H, C_M, C_XI, C_HN, C_MN, C_F):
+        for k in (C_VS, C_HS, C_MS, C_V, C_H, C_M, C_XI, C_HN, C_MN, C_F, C_PV, C_PH, C_PM,
+                  C_PF):
             c[k] = 0.0
         return OK, separated
     # hardening (spec §2.7): exponential rho_c or "ploughing" embedment
@@ -573,6 +586,8 @@ def update_once(c, du, ds, dth, dt, kn, kt, kr, cn, ct, cr, r0, u_v, a, width, r
     c[C_V], c[C_H], c[C_M] = V, H, M
     c[C_XI], c[C_HN], c[C_MN] = V / vm, H / (p[P_MU] * vm), M / (p[P_PSI] * width * vm)
     c[C_F] = Fs
+    if Fs <= 0.0:  # no flow: the next flow starts without a predictor
+        c[C_PV] = c[C_PH] = c[C_PM] = c[C_PF] = 0.0
     c[C_SLIDING] = 1.0 if sliding else 0.0
     c[C_LAM] += dvp1 + p[P_ALPHA_VT] * abs(dvp2) + p[P_ALPHA_VR] * width * abs(dvp3)
     if c[C_LAM] < 0.0:
