@@ -3,10 +3,12 @@
 
     python benchmarks/bimpam.py --json [--batch 10000]
 
-Prints {"single": {theta0_deg: seconds per impact}, "single_mean_seconds", "batch_impacts",
-"batch_seconds", "impacts_per_second", "threads", "rows": [{"dt", "seconds",
-"a_z_peak_g", "error"}]}: the error of a_z,peak at theta0 = 20 deg against dt = 1.25e-6 s.
-Targets (issue 5): <= 2 ms per impact; 10^4 impacts in <= 10 s on this machine.
+Prints {"single": {theta0_deg: seconds per impact}, "single_mean_seconds",
+"mean_ms_per_impact", "batch_impacts", "batch_seconds", "impacts_per_second", "threads",
+"rows": [{"dt", "seconds", "a_z_peak_g", "error"}]}: the error of a_z,peak at theta0 =
+20 deg against dt = 1.25e-6 s.
+Targets (issue 14): <= 1 ms per impact at every theta0; 10^4 impacts in <= 5 s on this
+machine.
 """
 
 from __future__ import annotations
@@ -59,7 +61,8 @@ def main() -> None:
         a = m.solve(launch).summary.a_z_peak_g
         rows.append({"dt": dt, "seconds": time.perf_counter() - t0, "a_z_peak_g": a,
                      "error": abs(a - exact) / exact})
-    result = {"single": single, "single_mean_seconds": float(np.mean(list(single.values()))),
+    mean = float(np.mean(list(single.values())))
+    result = {"single": single, "single_mean_seconds": mean, "mean_ms_per_impact": 1e3 * mean,
               "batch_impacts": args.batch, "batch_seconds": batch,
               "impacts_per_second": args.batch / batch, "threads": numba.get_num_threads(),
               "rows": rows}

@@ -68,7 +68,7 @@ def test_an_impact_that_must_pluviate_says_so_and_how_long_before_it_starts(tmp_
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
     cli._announce_pluviation(im.ImpactScene())
     err = capsys.readouterr().err
-    assert "pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly 32 min" in err
+    assert "pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly 28 min" in err
     monkeypatch.setattr("rockimpact.io.packings.is_cached", lambda *a: True)
     cli._announce_pluviation(im.ImpactScene())
     assert capsys.readouterr().err == ""

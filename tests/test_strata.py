@@ -141,6 +141,10 @@ def test_pluviation_refuses_bad_input_and_says_when_it_does_not_settle():
 
     with pytest.raises(ParameterError, match=r"box width 0.1 m is smaller than four of the largest"):
         Pluviation(PSD(0.03, 1.5), (0.1, 0.2, 0.2))
+    with pytest.raises(ParameterError, match=r"safety must lie in \(0, 1\).*got 1.1 \[-\]"):
+        Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), safety=1.1)
+    with pytest.raises(ParameterError, match=r"skin_ratio must be positive and finite, got 0 \[-\]"):
+        Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), skin_ratio=0.0)
     with pytest.raises(SettlingError, match=r"did not settle in .* s"):
         Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), max_time=0.05).generate(seed=1)
 

@@ -154,7 +154,14 @@ class Pluviation(Generator):
         Longest simulated deposition [s].
     safety : float
         Time step as a fraction of the critical one [-] (a dense bed breaks between 1.0 and
-        1.1, ``benchmarks/dem_stability.py``).
+        1.1, ``benchmarks/dem_stability.py``). 0.7 makes strata that fall within the
+        seed-to-seed spread of those made at 0.35, the default until algorithm 2, in half
+        the steps (docs/strata.rst).
+    skin_ratio : float
+        Verlet skin over the mean grain diameter [-]. The rain falls at sqrt(2 g h_f),
+        about 2 m/s, so a skin of a tenth of a grain (the Simulation's default) forces a
+        neighbour rebuild every dozen steps; 0.3 rebuilds three times less often for a few
+        more candidate pairs.
     lock_level : float
         The friction is raised to ``lock_friction`` below this mean kinetic energy per
         grain, in units of m_mean g D50 [-]; 0 never raises it.
@@ -173,7 +180,8 @@ class Pluviation(Generator):
     density: float = constants.GRAIN_DENSITY
     ke_tolerance: float = 1e-6
     max_time: float = 20.0
-    safety: float = 0.35
+    safety: float = 0.7
+    skin_ratio: float = 0.3
     lock_level: float = 1e-3
     lock_friction: float = constants.FRICTION
 
@@ -190,11 +198,16 @@ class Pluviation(Generator):
         check_positive("ke_tolerance", self.ke_tolerance, "-")
         check_nonnegative("lock_level", self.lock_level, "-")
         check_nonnegative("lock_friction", self.lock_friction, "-")
+        check_positive("skin_ratio", self.skin_ratio, "-")
+        if not 0.0 < self.safety < 1.0:
+            raise ParameterError(f"safety must lie in (0, 1) (a fraction of the critical time "
+                                 f"step; a dense bed breaks at 1.0-1.1), got {self.safety:g} [-]")
 
     #: The version of the algorithm: a change of the code that changes the packings it makes
     #: (the hopper's lattice, the release, the friction lock) raises it, so that the cache
-    #: never serves a packing of another algorithm (2: the HCP hopper and the lock).
-    ALGORITHM = 2
+    #: never serves a packing of another algorithm (2: the HCP hopper and the lock; 3: the
+    #: time step of 0.7 of the critical one and the wider skin).
+    ALGORITHM = 3
 
     def parameters(self) -> dict:
         """Everything that defines the packing (the cache key with the seed), the algorithm's
@@ -207,12 +220,12 @@ class Pluviation(Generator):
 
     def estimate(self, seed: int) -> tuple[int, float]:
         """(grains, seconds): how many grains :meth:`generate` rains for ``seed``, and roughly
-        how long it takes on two cores, t ~ N (4 ms + N 60 ns) (fitted to 12,751 grains in
-        61 s and 140,806 in 29 min on a 2-vCPU AMD EPYC, 2026-12; the deeper the box, the
-        longer each grain falls)."""
+        how long it takes on two cores, t ~ N (2.5 ms + N 60 ns) (fitted to 10,937 grains in
+        35 s and 140,775 in 26 min on a 2-vCPU AMD EPYC in a slow hour, 2026-12-17; the
+        deeper the box, the longer each grain falls)."""
         lx, ly, lz = (float(v) for v in self.size)
         n = len(self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, np.random.default_rng(seed)))
-        return n, n * (4e-3 + 6e-8 * n)
+        return n, n * (2.5e-3 + 6e-8 * n)
 
     def generate(self, seed: int, progress: bool = False):
         """(ParticleState, PluviationReport) for random ``seed``."""
@@ -233,6 +246,7 @@ class Pluviation(Generator):
         lock = _Lock(hopper, self.lock_level * m_g_d, self.lock_friction)
         sim = Simulation(grains, law, planes=box_planes((0, 0, 0), (lx, ly, 1e3)),
                          safety=self.safety, operations=[hopper, lock],
+                         skin=self.skin_ratio * float(np.mean(diameters)),
                          max_initial_overlap=0.01)
         threshold = self.ke_tolerance * m_g_d
 
