@@ -61,13 +61,15 @@ def generation_row(size, seed: int = 1, progress: bool = False, options=None) ->
 
 
 def spread(rows) -> dict:
-    """Mean, standard deviation (n - 1) and range of :data:`STATISTICS` over ``rows``."""
+    """Mean, standard deviation (n - 1; NaN for one row) and range of :data:`STATISTICS`
+    over ``rows``."""
     import numpy as np
 
     out = {}
     for key in STATISTICS:
         v = np.array([r[key] for r in rows])
-        out[key] = {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+        out[key] = {"mean": float(v.mean()),
+                    "std": float(v.std(ddof=1)) if v.size > 1 else float("nan"),
                     "min": float(v.min()), "max": float(v.max())}
     return out
 

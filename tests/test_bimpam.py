@@ -306,3 +306,22 @@ def test_the_newton_jacobian_is_the_derivative_of_the_overstress_and_rate(backen
         numeric = (C.plastic_speed(F * (1 + 1e-7), width, 0.45, p)
                    - C.plastic_speed(F * (1 - 1e-7), width, 0.45, p)) / (2e-7 * F)
         assert C.plastic_speed_slope(F, width, 0.45, p) == pytest.approx(numeric, rel=1e-5)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_load_next_to_the_penetration_axis_has_the_axis_direction(backend):
+    """|(h, m)|/xi from 1e-13 to 1e-6 (a near-vertical launch): the tip-rounded family is
+    evaluated without cancellation, so F tends to its axis value xi/rho_c - 1 and n to
+    (1, 0, 0) continuously, with slopes, instead of dividing 0 by 0."""
+    from rockimpact.macro import constitutive
+    from rockimpact.macro import reference
+
+    C = constitutive if backend == "numba" else reference.constitutive
+    p = BIMPAM()._p()
+    vm, V, rho_c = 3e5, 1e5, 0.8
+    axis = V / vm / rho_c - 1.0
+    for r in (1e-13, 1e-10, 1.5e-10, 1e-6):
+        F, nv, ns, nr = C.overstress(V, r * V * p[C.P_MU], 0.0, vm, 0.5, rho_c, False, p)
+        assert F == pytest.approx(axis, abs=1e-9) and nv == pytest.approx(1.0, abs=1e-9)
+        assert 0.0 < ns < 1e-4 and nr == 0.0
+        assert C.overstress_slopes(V, r * V * p[C.P_MU], 0.0, vm, 0.5, rho_c, p)[-1]

@@ -124,9 +124,12 @@ def overstress(V, H, M, vm, width, rho_c, sliding, p):
     r = math.sqrt(h * h + m * m) / xi
     if r == 0.0:
         return xi / rho_c - 1.0, 1.0, 0.0, 0.0
-    # tip rounding r_e = sqrt(r^2 + r0^2) - r0 (option; r0 = 0 is the family itself)
+    # tip rounding r_e = sqrt(r^2 + r0^2) - r0 (option; r0 = 0 is the family itself),
+    # written without the cancellation that makes it 0 for r below 1e-10 r0
     root = math.sqrt(r * r + tip * tip)
-    r_e = root - tip
+    r_e = r * r / (root + tip)
+    if r_e <= 0.0:  # r^2 underflows: the axis
+        return xi / rho_c - 1.0, 1.0, 0.0, 0.0
     w = 2.0 * r_e / root  # d(r_e^2)/d(r^2) times 2
     if r_e >= 1.0:
         F = F_BIG
@@ -168,8 +171,8 @@ def overstress_slopes(V, H, M, vm, width, rho_c, p):
         return F, nv, ns, nr, z3, z9, False
     r = rr / xi
     root = math.sqrt(r * r + tip * tip)
-    r_e = root - tip
-    if r_e >= 1.0:
+    r_e = r * r / (root + tip)  # sqrt(r^2 + r0^2) - r0, as in overstress
+    if r_e <= 0.0 or r_e >= 1.0:
         return F, nv, ns, nr, z3, z9, False
     w = 2.0 * r_e / root
     dre = r / root                              # d r_e / d r
@@ -214,10 +217,11 @@ def overstress_slopes(V, H, M, vm, width, rho_c, p):
 
 @kernel
 def plastic_speed_slope(F, width, radius, p):
-    """d g / d F of :func:`plastic_speed` [m/s] (0 for F <= 0)."""
-    if F <= 0.0:
-        return 0.0
+    """d g / d F of :func:`plastic_speed` [m/s]; at F <= 0 the slope from the right (L c_v
+    for the exponential nucleus, 0 for the power one), where Newton's clamped iterates sit."""
     length = radius if p[P_LENGTH] == 0.0 else width
+    if F <= 0.0:
+        return length * p[P_CV] if p[P_NUCLEUS] == 0.0 else 0.0
     if p[P_NUCLEUS] == 0.0:
         x = p[P_D1] * (F - p[P_D2])
         if x <= 0.0:
@@ -489,7 +493,10 @@ def plastic_return(trial, V0, H0, M0, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_
         V, H, M, Fs = V0, H0, M0, c[C_F]  # the predictor led astray: from the last state
     V, H, M, Fs, nv, ns, nr, ok = newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width,
                                           rho_c, radius, J, p)
-    c[C_PV], c[C_PH], c[C_PM], c[C_PF] = V - V0, H - H0, M - M0, Fs - c[C_F]
+    if ok:
+        c[C_PV], c[C_PH], c[C_PM], c[C_PF] = V - V0, H - H0, M - M0, Fs - c[C_F]
+    else:
+        c[C_PV] = c[C_PH] = c[C_PM] = c[C_PF] = 0.0
     return V, H, M, Fs, nv, ns, nr, ok
 
 
@@ -622,6 +629,8 @@ def constitutive_update(c, backup, J, du, ds, dth, dt, u_v, u_v_new, r_k, radius
         may_slide = attempt == len(SUBSTEPS) + 1
         for k in range(N_C):
             c[k] = backup[k]
+        if n > 1:  # the predictor is a whole step's change: none for a sub-increment
+            c[C_PV] = c[C_PH] = c[C_PM] = c[C_PF] = 0.0
         status = OK
         separated = False
         for i in range(n):
