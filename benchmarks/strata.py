@@ -26,6 +26,7 @@ import sys
 SIZES = [(1.0, 1.0, 0.8), (1.5, 1.5, 1.0), (2.0, 2.0, 1.3)]
 DEMO = (2.0, 2.0, 1.5)
 PAPER = (4.0, 4.0, 4.0)
+D50, CU = 0.09, 1.5  #: the paper's grains [m], [-]
 #: The pluviation of 2026-12-12 (Pluviation's options that changed since, at their old values:
 #: a time step of 0.35 of the critical one, the Simulation's skin of 0.1 mean diameters).
 REFERENCE = {"safety": 0.35, "skin_ratio": 0.1}
@@ -36,21 +37,18 @@ def p_wave_speed(packing, size) -> float:
     """The stratum's P-wave speed [m/s], measured as the impact's stage ii measures it."""
     from rockimpact import constants
     from rockimpact.dem.laws import LinearCoulomb
-    from rockimpact.dem.walls import box_planes
-    from rockimpact.measure.waves import p_wave_speed as measure
+    from rockimpact.scenes.impact.stages import stratum_p_wave_speed
 
-    width, length, depth = size
+    width, _, depth = size
     law = LinearCoulomb(kn_over_d=constants.KN_OVER_D50, kt_ratio=constants.KT_RATIO,
                         friction=constants.FRICTION)
-    return measure(packing, law, box_planes((0, 0, 0), (width, length, 10 * depth)),
-                   heights=(0.25 * depth, 0.7 * depth), slab=max(0.1, 1.2 * 0.09),
-                   settle=0.0).speed
+    return stratum_p_wave_speed(packing, law, width, depth, D50)
 
 
 def generation_row(size, seed: int = 1, progress: bool = False, options=None) -> dict:
     from rockimpact.generate import PSD, Pluviation
 
-    packing, report = Pluviation(PSD(0.09, 1.5), size, **(options or {})).generate(
+    packing, report = Pluviation(PSD(D50, CU), size, **(options or {})).generate(
         seed, progress=progress)
     return {"size": list(size), "seed": seed, "options": options or {},
             "n_grains": report.n_grains, "seconds": report.seconds,

@@ -1,5 +1,6 @@
 """Sorting helpers shared by the DEM and the far field: a counting sort by key, the CSR of a
-transposed index (race-free gathers). ``group_by_key`` is compiled by Numba;
+transposed index (race-free gathers), and values carried from one set of keys to another
+(contact histories across a rebuild). ``group_by_key`` is compiled by Numba;
 ``group_by_key_reference`` is its NumPy specification."""
 
 from __future__ import annotations
@@ -31,3 +32,19 @@ def group_by_key_reference(keys, n_keys):
     order = np.argsort(keys, kind="stable").astype(np.int64)
     counts = np.bincount(keys, minlength=n_keys)
     return np.concatenate(([0], np.cumsum(counts))).astype(np.int64), order
+
+
+def carry_history(old_keys: np.ndarray, old_values: np.ndarray, new_keys: np.ndarray) -> np.ndarray:
+    """Values of ``old_values`` (k, 3) moved to the rows whose key is in ``new_keys``;
+    rows with a new key start from zero."""
+    out = np.zeros((new_keys.shape[0], 3))
+    live = np.any(old_values != 0.0, axis=1)
+    old_keys, old_values = old_keys[live], old_values[live]
+    if old_keys.size == 0 or new_keys.size == 0:
+        return out
+    order = np.argsort(old_keys)
+    sorted_keys = old_keys[order]
+    where = np.clip(np.searchsorted(sorted_keys, new_keys), 0, sorted_keys.size - 1)
+    hit = sorted_keys[where] == new_keys
+    out[hit] = old_values[order[where[hit]]]
+    return out

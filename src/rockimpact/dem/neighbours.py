@@ -18,23 +18,8 @@ import math
 
 import numpy as np
 
+from ..sorting import carry_history
 from ..state import ContactState, FacetContacts, ParticleState
-
-
-def carry_history(old_keys: np.ndarray, old_values: np.ndarray, new_keys: np.ndarray) -> np.ndarray:
-    """Values of ``old_values`` (k, 3) moved to the rows whose key is in ``new_keys``;
-    rows with a new key start from zero."""
-    out = np.zeros((new_keys.shape[0], 3))
-    live = np.any(old_values != 0.0, axis=1)
-    old_keys, old_values = old_keys[live], old_values[live]
-    if old_keys.size == 0 or new_keys.size == 0:
-        return out
-    order = np.argsort(old_keys)
-    sorted_keys = old_keys[order]
-    where = np.clip(np.searchsorted(sorted_keys, new_keys), 0, sorted_keys.size - 1)
-    hit = sorted_keys[where] == new_keys
-    out[hit] = old_values[order[where[hit]]]
-    return out
 
 
 def _pair_keys(ids: np.ndarray, rows: np.ndarray, partners: np.ndarray) -> np.ndarray:

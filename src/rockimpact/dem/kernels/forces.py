@@ -216,7 +216,6 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
     return e_fric, e_damp, check
 
 
-
 def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomega, b_radius,
                  b_mass, P, dt, ext_force, ext_torque, rotate, out):
     """Contacts of the block (a sphere) with its candidate ``grains``.
@@ -371,8 +370,6 @@ def pair_elastic_energy(pos, radius, offsets, partners, shear, P):
             total += law_energy(delta, shear[p, 0], shear[p, 1], shear[p, 2],
                                     radius[i] * radius[j] / rs, P)
     return total
-
-
 
 
 def facet_elastic_energy(pos, radius, cand_grain, cand_facet, shear, vertices, triangles, P):

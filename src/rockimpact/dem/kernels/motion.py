@@ -39,7 +39,6 @@ def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos,
     return dmax, total
 
 
-
 @kernel()
 def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
     """Power delivered to the free grains by grains of prescribed motion (indices ``fixed``),
@@ -50,7 +49,6 @@ def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
         for a in range(3):
             total -= (force[i, a] - mass[i] * gravity[a]) * vel[i, a] + torque[i, a] * omega[i, a]
     return total
-
 
 
 @kernel()

@@ -184,8 +184,6 @@ def pair_elastic_energy(pos, radius, offsets, partners, shear, P, *, law_energy)
     return law_energy(delta, shear, radius[i] * radius[j] / rs, P)
 
 
-
-
 def facet_elastic_energy(pos, radius, cand_grain, cand_facet, shear, vertices, triangles, P, *,
                          law_energy):
     """Elastic energy stored in the contacts of grains with one facet wall [J]: delta = r - d

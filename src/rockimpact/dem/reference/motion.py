@@ -27,7 +27,6 @@ def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
     return -float(np.sum(contact * vel[fixed]) + np.sum(torque[fixed] * omega[fixed]))
 
 
-
 def grain_energies(mass, inertia, vel, omega, pos, flags, gravity):
     """(kinetic, rotational, potential) energy of the grains not of prescribed motion [J]:
     sum m v.v / 2, sum I w.w / 2, -sum m g.x."""

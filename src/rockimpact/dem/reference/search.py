@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ...sorting import group_by_key_reference
+from ...sorting import carry_history, group_by_key_reference
 from .facets import closest_on_triangle
 
 
@@ -51,12 +51,7 @@ def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, par
     old_keys = np.minimum(old_rows, old_partners) * n + np.maximum(old_rows, old_partners)
     a, b = order[new_rows], order[partners]
     new_keys = np.minimum(a, b) * n + np.maximum(a, b)
-    out = np.zeros((partners.shape[0], 3))
-    if old_keys.size and new_keys.size:
-        sort = np.argsort(old_keys)
-        where = np.clip(np.searchsorted(old_keys[sort], new_keys), 0, old_keys.size - 1)
-        hit = old_keys[sort][where] == new_keys
-        out[hit] = old_shear[sort[where[hit]]]
+    out = carry_history(old_keys, old_shear, new_keys)
     return out, np.any(out != 0.0, axis=1).astype(np.uint8)
 
 

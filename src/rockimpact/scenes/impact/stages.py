@@ -134,20 +134,27 @@ def stratum_from_file(path, scene: ImpactScene) -> Stratum:
     return Stratum(packing, report, parameters, seed, str(path))
 
 
-def stratum_impedance(scene: ImpactScene, stratum: Stratum, backend: str = "numba") -> dict:
-    """The stratum's P-wave speed under the impact's law (a floor pulse timed between two
-    slabs at 25 % and 70 % of its depth) and its bulk density, cached with the packing
-    [m/s, kg/m3]."""
-    from ...io.packings import cached_json
+def stratum_p_wave_speed(packing, law, width: float, depth: float, d50: float,
+                         backend: str = "numba") -> float:
+    """The P-wave speed [m/s] of a stratum ``packing`` in a box ``width`` x ``width`` x
+    ``depth`` [m] of grains of median diameter ``d50`` [m] under ``law``: a floor pulse
+    timed between two slabs (at least 0.1 m and 1.2 D50 thick) at 25 % and 70 % of the
+    depth, without settling first (the packing is changed neither by it nor by the law)."""
     from ...measure.waves import p_wave_speed
 
+    return p_wave_speed(packing.copy(), law, box_planes((0, 0, 0), (width, width, 10 * depth)),
+                        heights=(0.25 * depth, 0.7 * depth), slab=max(0.1, 1.2 * d50),
+                        settle=0.0, backend=backend).speed
+
+
+def stratum_impedance(scene: ImpactScene, stratum: Stratum, backend: str = "numba") -> dict:
+    """The stratum's P-wave speed under the impact's law (:func:`stratum_p_wave_speed`) and
+    its bulk density, cached with the packing [m/s, kg/m3]."""
+    from ...io.packings import cached_json
+
     def measure():
-        depth = scene.dem_depth
-        w = p_wave_speed(stratum.packing.copy(), scene.law,
-                         box_planes((0, 0, 0), (scene.dem_width, scene.dem_width, 10 * depth)),
-                         heights=(0.25 * depth, 0.7 * depth), slab=max(0.1, 1.2 * scene.d50),
-                         settle=0.0, backend=backend)
-        return {"speed": w.speed}
+        return {"speed": stratum_p_wave_speed(stratum.packing, scene.law, scene.dem_width,
+                                              scene.dem_depth, scene.d50, backend)}
 
     parameters = {"packing": stratum.parameters, "law": str(scene.law)}
     speed = cached_json("wave", parameters, stratum.seed, measure)["speed"]
