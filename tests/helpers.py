@@ -4,6 +4,21 @@ import numpy as np
 
 from rockimpact import At, ParticleState
 
+#: A scene file of the coupled impact on a 1 m x 1 m x 0.5 m stratum of the paper's grains
+#: (about 1,000) in a 0.5 m far field, a 60 kg block from 1 m at 20 degrees.
+SMALL_SCENE = """
+height = 1.0
+theta0 = 20.0
+block_radius = 0.2
+block_mass = 60.0
+dem_width = 1.0
+dem_depth = 0.5
+thickness = 0.5
+element_size = 0.5
+equilibrium_time = 0.01
+max_time = 0.03
+"""
+
 
 def two_grains(radius, density, gap, v_rel, rotation=True):
     """Two equal grains on the x axis, ``gap`` [m] apart, approaching at ``v_rel`` [m/s]."""

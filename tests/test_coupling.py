@@ -13,6 +13,8 @@ from rockimpact.farfield.absorbing import LysmerKuhlemeyer
 from rockimpact.farfield.mesh import ABSORBING_FACES, build_far_field_mesh
 from rockimpact.farfield.solver import ElasticFD, ElasticFE
 
+from helpers import SMALL_SCENE
+
 FAR_FIELDS = {"fe": ElasticFE, "fd": ElasticFD}
 
 B, DEPTH, H = 1.0, 0.5, 0.25
@@ -211,20 +213,6 @@ def test_impact_scene_files_and_bad_input(tmp_path):
     assert with_units == demo
     radians = ImpactScene.from_dict({"scale": "demo", "theta0": "0.349065850398866 rad"})
     assert radians.theta0 == pytest.approx(demo.theta0, rel=1e-12)
-
-
-SMALL_SCENE = """
-height = 1.0
-theta0 = 20.0
-block_radius = 0.2
-block_mass = 60.0
-dem_width = 1.0
-dem_depth = 0.5
-thickness = 0.5
-element_size = 0.5
-equilibrium_time = 0.01
-max_time = 0.03
-"""
 
 
 @pytest.fixture(scope="module")

@@ -9,6 +9,8 @@
     rockimpact bimpam sweep --heights H ... --thetas DEG ... --out DIR [--me MPa]
     rockimpact impact [SCENE.toml] [--height H] [--theta DEG] [--scale demo|paper]
                       [--farfield NAME] [--paraview] [--json] [--out DIR]
+    rockimpact campaign FILE --out DIR [--workers N | --scheduler ADDRESS] [--report]
+                        [--json] [--quiet]
     rockimpact bench {throughput,stability} [args...]
 """
 
@@ -25,6 +27,7 @@ from . import constants
 
 def _demo(args) -> int:
     from .io import output_folder, write_results
+    from .io.results import flat
     from .scenes import drop
     from .scenes.impact.scene import check_theta0_degrees
 
@@ -36,7 +39,7 @@ def _demo(args) -> int:
     s = result.summary
     facts = {**s.as_dict(), **result.report}
     h5 = write_results(out / "demo.h5", {"block": result.block, "energy": result.energy},
-                       drop.scene_dict(scene), seed=0, summary=_flat(facts))
+                       drop.scene_dict(scene), seed=0, summary=flat(facts))
     png = out / "demo_block.png"
     drop.plot(result.block, png)
     summary = {**facts, "results": str(h5), "figure": str(png)}
@@ -70,10 +73,9 @@ IMPACT_FILES = ("scene.toml", "impact.h5", "impact_block.png", "impact_energy.pn
 
 
 def _impact(args) -> int:
-    from .io import output_folder, write_results
+    from .io import output_folder
     from .scenes import impact as im
     from .scenes.impact.plots import plot_block, plot_energy, plot_probes
-    from .scenes.impact.runner import report_units
     from .scenes.impact.scene import check_theta0_degrees
     from .summary import ImpactSummary
 
@@ -110,11 +112,7 @@ def _impact(args) -> int:
     result = im.run(scene, progress=not args.quiet, prepared=prepared)
     bimpam = im.bimpam_beside(scene)
     s, r, b = result.summary, result.report, bimpam.summary
-    flat = _flat({**s.as_dict(), **r})
-    h5 = write_results(out / "impact.h5", {**result.tables, "bimpam": bimpam.table},
-                       im.scene_dict(scene), seed=prepared.stratum["seed"], summary=flat,
-                       scene_units=im.UNITS, scene_file=scene.to_toml(),
-                       summary_units={**report_units(flat), **ImpactSummary.UNITS})
+    h5 = im.write_run(out / "impact.h5", result, bimpam)
     title = (f"H = {scene.height:g} m, theta0 = {math.degrees(scene.theta0):g} deg, "
              f"far field {scene.farfield} ({r['n_grains']} grains)"
              + (", interrupted" if result.interrupted else ""))
@@ -147,6 +145,61 @@ def _impact(args) -> int:
     return 130 if result.interrupted else 0
 
 
+def _campaign(args) -> int:
+    from . import campaign as cp
+    from .io import output_folder
+
+    c = cp.Campaign.from_toml(args.file)  # every run checked before any work
+    if args.workers is not None and args.scheduler:
+        from .errors import ParameterError
+
+        raise ParameterError("give either --workers (a local cluster) or --scheduler (an "
+                             "existing one), not both")
+    out = output_folder(args.out, ())
+    say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr,
+                                                                       flush=True))
+    _keep_campaign_file(Path(args.file), out, say)
+    outcome = None
+    if not args.report:
+        outcome = cp.execute(c, out, workers=args.workers, scheduler=args.scheduler,
+                             progress=not args.quiet, say=say)
+    gathered, paths = cp.report(c, out)
+    summary = {"runs": len(c.runs()), "finished": len(gathered.rows),
+               "missing": len(gathered.missing), "points": len(gathered.ensemble), **paths}
+    if outcome is not None:
+        summary.update({"ran": len(outcome.ran), "skipped": len(outcome.done),
+                        "failed": outcome.failed, "pluviated": len(outcome.pluviated),
+                        "interrupted": outcome.interrupted, "workers": outcome.workers,
+                        "threads_per_worker": outcome.threads_per_worker,
+                        "seconds": outcome.seconds})
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"campaign {args.file}: {summary['finished']} of {summary['runs']} runs finished"
+              + (f" ({summary['ran']} now, {summary['skipped']} before, "
+                 f"{len(outcome.failed)} failed) in {outcome.seconds:.0f} s on "
+                 f"{outcome.workers} worker(s)" if outcome else "")
+              + f"; tables {paths['table']}, {paths['ensemble']}, {paths['h5']}"
+              + (f"; figures in {out / 'figures'}" if paths["figures"] else ""))
+    if outcome is not None and outcome.interrupted:
+        return 130
+    return 1 if outcome is not None and outcome.failed else 0
+
+
+def _keep_campaign_file(path: Path, out: Path, say) -> None:
+    """A copy of the campaign file in ``out``; a different earlier copy is kept aside under
+    a dated name, not overwritten."""
+    import datetime
+
+    copy, text = out / "campaign.toml", path.read_text()
+    if copy.exists() and copy.read_text() != text:
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        aside = out / f"campaign-{stamp}.toml"
+        copy.replace(aside)
+        say(f"campaign: {out} held another campaign file; it is kept as {aside.name}")
+    copy.write_text(text)
+
+
 def _rounded(n: int) -> int:
     """``n`` to two significant figures (an estimate's worth)."""
     return int(round(n, 2 - len(str(int(n)))))
@@ -166,17 +219,6 @@ def _announce_pluviation(scene) -> None:
     print(f"rockimpact impact: no stratum for this scene in the cache ({cache_folder()}): "
           f"pluviating about {_rounded(grains):,} grains into {box} first, roughly {took} on "
           "two cores (once; then cached)", file=sys.stderr, flush=True)
-
-
-def _flat(summary: dict, prefix: str = "") -> dict:
-    """A nested summary as flat HDF5 attributes (None as NaN)."""
-    out = {}
-    for k, v in summary.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[prefix + k] = float("nan") if v is None else v
-    return out
 
 
 def _stratum(args) -> int:
@@ -474,6 +516,21 @@ def main(argv=None) -> int:
     im.add_argument("--overwrite", action="store_true", help="replace an earlier run's results "
                     "in --out (refused otherwise)")
     im.set_defaults(func=_impact)
+    cp = sub.add_parser("campaign", help="sweeps and ensembles of impacts on Dask, resumable; "
+                        "tables, ensemble statistics and figures")
+    cp.add_argument("file", help="campaign file (TOML): base scene, swept keys, packings, models")
+    cp.add_argument("--out", required=True, help="campaign folder: runs/<key>.h5, campaign.csv, "
+                    "ensemble.csv, campaign.h5, figures/ (rerunning resumes)")
+    cp.add_argument("--workers", type=int, default=None, help="worker processes of the local "
+                    "cluster (default: one per core, at most one per run); Numba threads per "
+                    "worker = cores / workers")
+    cp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on an existing "
+                    "Dask cluster (e.g. tcp://host:8786) instead of a local one")
+    cp.add_argument("--report", action="store_true", help="only rebuild the tables and figures "
+                    "from the runs on disk")
+    cp.add_argument("--json", action="store_true", help="print the summary as JSON")
+    cp.add_argument("--quiet", action="store_true", help="no progress")
+    cp.set_defaults(func=_campaign)
     b = sub.add_parser("bench", help="run a benchmark of benchmarks/")
     b.add_argument("which", choices=["throughput", "stability"])
     b.add_argument("rest", nargs=argparse.REMAINDER)

@@ -5,7 +5,8 @@ Layout::
     /attrs: rockimpact_version, git_commit, python_version, numpy_version, scipy_version,
             numba_version, cpu (Numba's target: a packing depends on it), created, seed,
             scene (JSON, SI), scene_units (JSON), scene_file (the scene.toml written
-            beside it, theta0 in degrees: ImpactScene.from_dict(tomllib.loads(...)))
+            beside it, theta0 in degrees: ImpactScene.from_dict(tomllib.loads(...))),
+            and what the caller adds (a campaign: its run key, model and point)
     /<table>/<column>   1-D datasets, attribute "unit"
     /summary            attributes: the run's summary numbers; its attribute "units" (JSON)
                         gives the unit of each
@@ -85,17 +86,31 @@ def output_folder(path, results: tuple[str, ...], overwrite: bool = False,
     return path
 
 
+def flat(summary: dict, prefix: str = "") -> dict:
+    """A nested summary as flat HDF5 attributes ("stratum.k0"; None as NaN)."""
+    out = {}
+    for k, v in summary.items():
+        if isinstance(v, dict):
+            out.update(flat(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = float("nan") if v is None else v
+    return out
+
+
 def write_results(path, tables: dict, scene: dict, seed: int | None = None,
                   summary: dict | None = None, scene_units: dict | None = None,
-                  summary_units: dict | None = None, scene_file: str = "") -> Path:
+                  summary_units: dict | None = None, scene_file: str = "",
+                  attrs: dict | None = None) -> Path:
     """Write ``tables`` ({name: Table}) with the ``scene`` (a JSON-able dict, its units
-    ``scene_units``, and the text of the scene file that makes it), ``seed`` and ``summary``
-    (numbers, their units ``summary_units``) into the HDF5 file ``path``; returns the
-    path."""
+    ``scene_units``, and the text of the scene file that makes it), ``seed``, ``summary``
+    (numbers, their units ``summary_units``) and further file ``attrs`` into the HDF5 file
+    ``path``; returns the path. The file is written under a temporary name and renamed, so
+    that ``path`` is never a file cut short (an interrupted run leaves ``<path>.part``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with h5py.File(path, "w") as f:
-        for k, v in provenance().items():
+    tmp = path.with_name(path.name + ".part")
+    with h5py.File(tmp, "w") as f:
+        for k, v in {**provenance(), **(attrs or {})}.items():
             f.attrs[k] = v
         f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat()
         f.attrs["scene"] = json.dumps(scene, sort_keys=True, default=float)
@@ -111,6 +126,7 @@ def write_results(path, tables: dict, scene: dict, seed: int | None = None,
         for k, v in (summary or {}).items():
             group.attrs[k] = v
         group.attrs["units"] = json.dumps(summary_units or {}, sort_keys=True)
+    tmp.replace(path)
     return path
 
 
@@ -127,3 +143,18 @@ def read_results(path) -> dict:
             if name != "summary":
                 out[name] = {c: group[c][()] for c in group}
     return out
+
+
+def read_summary(path) -> tuple[dict, dict]:
+    """(summary, its units) of a results file, without its tables."""
+    with h5py.File(path, "r") as f:
+        attrs = f["summary"].attrs
+        summary = {k: _plain(v) for k, v in attrs.items() if k != "units"}
+        return summary, json.loads(attrs.get("units", "{}"))
+
+
+def _plain(value):
+    """An HDF5 attribute as a Python number, bool or text."""
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -3,7 +3,7 @@ stages (``stages``), the run and its report (``runner``), the figures (``plots``
 
 from .runner import (
     COORDINATION_Z_OVER_R, PROBES_X_OVER_R, PROBES_Z_OVER_R, ImpactRun, bimpam_beside,
-    probe_centres, probe_radius, run,
+    probe_centres, probe_radius, run, write_run,
 )
 from .scene import SCALES, UNITS, ImpactScene, scene_dict
 from .stages import (
@@ -15,4 +15,5 @@ __all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "PROBES_X_OVER_R
            "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION", "Stratum",
            "UNITS", "bimpam_beside", "far_field", "far_field_material", "impact_operations",
            "pluviated_stratum", "prepare", "probe_centres", "probe_radius", "run",
-           "scene_dict", "settling_operations", "stratum_from_file", "stratum_impedance"]
+           "scene_dict", "settling_operations", "stratum_from_file", "stratum_impedance",
+           "write_run"]

@@ -158,6 +158,22 @@ def run_report(prepared: Prepared, peak_az: float, last_energy: dict) -> dict:
     return out
 
 
+def write_run(path, result: ImpactRun, bimpam, attrs: dict | None = None):
+    """Write an impact run and BIMPAM's prediction of it (:func:`bimpam_beside`) into the
+    HDF5 file ``path`` (:func:`rockimpact.io.write_results`: written under a temporary name,
+    then renamed): the tables, the scene, the stratum's seed, the summary and the report
+    with their units, and further file ``attrs``; returns the path."""
+    from ...io.results import flat, write_results
+    from .scene import UNITS, scene_dict
+
+    scene = result.prepared.scene
+    facts = flat({**result.summary.as_dict(), **result.report})
+    return write_results(path, {**result.tables, "bimpam": bimpam.table}, scene_dict(scene),
+                         seed=result.prepared.stratum["seed"], summary=facts, scene_units=UNITS,
+                         scene_file=scene.to_toml(), attrs=attrs,
+                         summary_units={**report_units(facts), **ImpactSummary.UNITS})
+
+
 def bimpam_beside(scene: ImpactScene):
     """BIMPAM's prediction of the same launch (the paper's calibrated parameters)."""
     from ...macro import BIMPAM, Launch, MacroBlock

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -163,18 +162,9 @@ class ImpactScene:
         """Read a scene file: keys as the attributes, ``theta0`` in degrees; an unknown key
         is refused by name, before any work. ``scale`` and ``overrides`` (SI, radians) win
         over the file."""
-        try:
-            with open(path, "rb") as f:
-                data = tomllib.load(f)
-        except tomllib.TOMLDecodeError as e:
-            raise ParameterError(f"scene file {path} is not valid TOML: {e}") from None
-        except IsADirectoryError:
-            raise ParameterError(f"scene file {path} is a folder, not a TOML file") from None
-        except FileNotFoundError:
-            raise ParameterError(f"scene file {path} does not exist") from None
-        except OSError as e:
-            raise ParameterError(f"scene file {path} cannot be read: {e.strerror or e}") from None
-        return cls.from_dict(data, scale, **overrides)
+        from ...io.toml import read_toml
+
+        return cls.from_dict(read_toml(path, "scene file"), scale, **overrides)
 
     @classmethod
     def from_dict(cls, data: dict, scale: str | None = None, **overrides) -> "ImpactScene":

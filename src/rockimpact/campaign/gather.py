@@ -1,0 +1,270 @@
+"""A campaign's results gathered from its run files: the table of every run
+(``DIR/campaign.csv`` and ``DIR/campaign.h5``), the ensemble statistics of every point over
+its packings (``DIR/ensemble.csv``, and in ``campaign.h5``) and the figures of the sweep
+(``DIR/figures/``). Nothing is computed but from the files on disk, so ``--report`` rebuilds
+all of it.
+
+Ensemble statistics of an output x over the n packings of a point: the mean, the sample
+standard deviation s (n - 1 in the denominator) and the half-width of the 95 % confidence
+interval of the mean, t_{0.975, n-1} s / sqrt(n) (Student's t; undefined for n = 1).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..summary import ImpactSummary
+from . import tasks
+from .spec import Campaign, run_key
+
+#: The outputs whose ensemble statistics are reported.
+OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z", "e_x", "rot_energy_ratio")
+#: What the outputs are called on the figures.
+LABELS = {"a_z_peak_g": "a_z,peak [g]", "u_z_max": "u_z,max [m]", "t_az_peak": "t(a_z,peak) [s]",
+          "e_z": "e_z [-]", "e_x": "e_x [-]", "rot_energy_ratio": "E_rot,max / E_in [-]"}
+
+
+@dataclass
+class Gathered:
+    """The campaign's results as read from disk.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per finished run: key, model, the swept keys, seed, every summary value.
+    ensemble : list of dict
+        One per point: its swept keys, n (packings found), and for each output its mean,
+        std and ci95 (half-width), with BIMPAM's value beside (``bimpam_<output>``).
+    missing : list of str
+        Keys of the campaign's runs that have no file yet.
+    units : dict
+        The unit of every column.
+    """
+
+    rows: list
+    ensemble: list
+    missing: list
+    units: dict
+
+
+def interval(values) -> tuple[int, float, float, float]:
+    """(n, mean, std, ci95) of the finite ``values``: the sample standard deviation and the
+    half-width of the 95 % Student-t interval of the mean (NaN where n is too small)."""
+    from scipy.stats import t
+
+    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    n = x.size
+    if n == 0:
+        return 0, math.nan, math.nan, math.nan
+    mean = float(np.mean(x))
+    if n == 1:
+        return 1, mean, math.nan, math.nan
+    std = float(np.std(x, ddof=1))
+    return n, mean, std, float(t.ppf(0.975, n - 1) * std / math.sqrt(n))
+
+
+def gather(campaign: Campaign, folder) -> Gathered:
+    """Read every finished run of ``campaign`` in ``folder``."""
+    from ..io.results import read_summary
+
+    rows, missing, units = {}, [], {}
+    axes = campaign.ensemble_axes()
+    for run in campaign.runs():
+        path = tasks.run_path(folder, run.key)
+        if not path.exists():
+            missing.append(run.key)
+            continue
+        summary, summary_units = read_summary(path)
+        units.update(summary_units)
+        row = {"key": run.key, "model": run.model}
+        row.update({a: run.point.get(a, "") for a in axes})
+        row["seed"] = "" if run.seed is None else run.seed
+        row.update(summary)
+        rows[run.key] = row
+    units.update(_axis_units(axes))
+    return Gathered(list(rows.values()), _ensemble(campaign, rows), missing, units)
+
+
+def _ensemble(campaign: Campaign, rows: dict) -> list:
+    """One row per point: the statistics of its DEM-FE packings, BIMPAM's values beside."""
+    points = {}
+    for run in campaign.runs():
+        if run.model == "dem-fe" or "dem-fe" not in campaign.models:
+            points.setdefault(json.dumps(run.point, sort_keys=True), []).append(run)
+    out = []
+    for runs in points.values():
+        first = runs[0]
+        row = {a: first.point.get(a, "") for a in campaign.ensemble_axes()}
+        found = [rows[r.key] for r in runs if r.model == "dem-fe" and r.key in rows]
+        row["n"] = len(found)
+        for name in OUTPUTS:
+            if "dem-fe" in campaign.models:
+                _, mean, std, ci = interval([_number(r.get(name)) for r in found])
+                row.update({f"{name}_mean": mean, f"{name}_std": std, f"{name}_ci95": ci})
+            bimpam = rows.get(run_key("bimpam", first.scene), {})
+            row[f"bimpam_{name}"] = _number(bimpam.get(name))
+        out.append(row)
+    return out
+
+
+def write(gathered: Gathered, campaign: Campaign, folder) -> dict:
+    """campaign.csv, ensemble.csv, campaign.h5 and the figures; returns their paths."""
+    folder = Path(folder)
+    paths = {"table": _write_csv(gathered.rows, folder / "campaign.csv"),
+             "ensemble": _write_csv(gathered.ensemble, folder / "ensemble.csv")}
+    paths["h5"] = _write_h5(gathered, campaign, folder / "campaign.h5")
+    paths["figures"] = [str(p) for p in figures(gathered, campaign, folder / "figures")]
+    return paths
+
+
+def report(campaign: Campaign, folder) -> tuple[Gathered, dict]:
+    """Gather ``folder``'s runs and write the campaign's tables and figures."""
+    gathered = gather(campaign, folder)
+    return gathered, write(gathered, campaign, folder)
+
+
+# ---------------------------------------------------------------- files
+def _columns(rows: list) -> list:
+    """Every column of ``rows``: the run's or point's identity first (as the rows give it),
+    then the summary's fields in their order, then the rest as first seen."""
+    seen = list(dict.fromkeys(k for row in rows for k in row))
+    head = next((seen[: seen.index(k) + 1] for k in _LAST_OF_HEAD if k in seen), [])
+    lead = [k for k in ImpactSummary.UNITS if k in seen and k not in head]
+    return head + lead + [k for k in seen if k not in head and k not in lead]
+
+
+#: The column that ends a row's identity: "seed" in the table of runs, "n" in the ensemble.
+_LAST_OF_HEAD = ("seed", "n")
+
+
+def _write_csv(rows: list, path: Path) -> str:
+    columns = _columns(rows)
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns, restval="")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _cell(row.get(k, "")) for k in columns})
+    tmp.replace(path)
+    return str(path)
+
+
+def _write_h5(gathered: Gathered, campaign: Campaign, path: Path) -> str:
+    import h5py
+
+    tmp = path.with_name(path.name + ".part")
+    with h5py.File(tmp, "w") as f:
+        f.attrs["campaign_file"] = campaign.source
+        f.attrs["axes"] = json.dumps(list(campaign.ensemble_axes()))
+        f.attrs["missing"] = json.dumps(gathered.missing)
+        for name, rows in (("runs", gathered.rows), ("ensemble", gathered.ensemble)):
+            group = f.create_group(name)
+            for column in _columns(rows):
+                values = [row.get(column, "") for row in rows]
+                if all(isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
+                       for v in values):
+                    ds = group.create_dataset(column, data=np.asarray(values, dtype=float))
+                else:
+                    ds = group.create_dataset(column, data=[str(_cell(v)) for v in values],
+                                              dtype=h5py.string_dtype())
+                ds.attrs["unit"] = _unit(column, gathered.units)
+    tmp.replace(path)
+    return str(path)
+
+
+def _unit(column: str, units: dict) -> str:
+    for suffix in ("_mean", "_std", "_ci95"):
+        if column.endswith(suffix):
+            column = column[: -len(suffix)]
+    return units.get(column.removeprefix("bimpam_"), "")
+
+
+def _axis_units(axes) -> dict:
+    from ..scenes.impact import UNITS
+
+    return {a: "deg" if a == "theta0" else UNITS.get(a, "") for a in axes}
+
+
+def _cell(value):
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (bool, np.bool_)):
+        return int(value)
+    return value
+
+
+def _number(value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+# ---------------------------------------------------------------- figures
+def figures(gathered: Gathered, campaign: Campaign, folder: Path) -> list:
+    """One figure per numeric swept key with at least two values: every output against it,
+    the DEM-FE mean with its 95 % band and its packings (dots; a line per combination of
+    the other keys) and BIMPAM beside (dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    axes = campaign.ensemble_axes()
+    rows = gathered.ensemble
+    made = []
+    for axis in axes:
+        xs = {r[axis] for r in rows if isinstance(r[axis], (int, float))}
+        if len(xs) < 2:
+            continue
+        folder.mkdir(parents=True, exist_ok=True)
+        fig, panels = plt.subplots(2, 3, figsize=(12, 6.5), constrained_layout=True)
+        others = [a for a in axes if a != axis]
+        series = {}
+        for r in rows:
+            series.setdefault(tuple(r[a] for a in others), []).append(r)
+        for (label, group), colour in zip(series.items(), plt.cm.tab10.colors * 10):
+            group = sorted(group, key=lambda r: r[axis])
+            x = np.array([r[axis] for r in group], dtype=float)
+            name = ", ".join(f"{a} = {v}" for a, v in zip(others, label))
+            packings = [r for r in gathered.rows if r["model"] == "dem-fe"
+                        and all(r[a] == v for a, v in zip(others, label))]
+            for panel, out in zip(panels.flat, OUTPUTS):
+                _draw(panel, x, group, out, colour, name, campaign)
+                panel.plot([r[axis] for r in packings], [_number(r.get(out)) for r in packings],
+                           ".", color=colour, alpha=0.5, markersize=4)
+        unit = gathered.units.get(axis, "")
+        for panel, out in zip(panels.flat, OUTPUTS):
+            panel.set_xlabel(f"{axis} [{unit}]" if unit else axis)
+            panel.set_ylabel(LABELS[out])
+            panel.grid(alpha=0.3)
+        panels.flat[0].legend(fontsize=7)
+        n = sorted({r["n"] for r in rows})
+        fig.suptitle(f"{Path(campaign.source).name or 'campaign'}: DEM-FE mean and 95 % band "
+                     f"over {'/'.join(map(str, n))} packing(s) (dots), BIMPAM dashed")
+        path = folder / f"{axis}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        made.append(path)
+    return made
+
+
+def _draw(panel, x, group, out, colour, name, campaign) -> None:
+    tag = f" ({name})" if name else ""
+    if "dem-fe" in campaign.models:
+        mean = np.array([r[f"{out}_mean"] for r in group], dtype=float)
+        half = np.array([r[f"{out}_ci95"] for r in group], dtype=float)
+        panel.plot(x, mean, "o-", color=colour, label="DEM-FE" + tag)
+        ok = np.isfinite(half)
+        if ok.any():
+            panel.fill_between(x[ok], (mean - half)[ok], (mean + half)[ok], color=colour,
+                               alpha=0.2, linewidth=0)
+    if "bimpam" in campaign.models:
+        panel.plot(x, [r[f"bimpam_{out}"] for r in group], "s--", color=colour, alpha=0.8,
+                   markersize=4, label="BIMPAM" + tag)

@@ -1,0 +1,256 @@
+"""Campaign files: a base scene, the scene keys swept, the packings per point and the models
+that run, every run checked before any work.
+
+A campaign file (TOML; scene values as in scene files, ``theta0`` in degrees, any value
+may carry its unit)::
+
+    scene = "reference.toml"      # a scene file, relative to this file (optional)
+    scale = "demo"                # or the scale's values (optional; the file's, else paper)
+    packings = 3                  # pluviation seeds seed, seed + 1, ... (or seeds = [1, 7])
+    models = ["dem-fe", "bimpam"]
+
+    [set]                         # scene keys of every run
+    max_time = "0.1 s"
+
+    [sweep]                       # a grid: every combination of these lists
+    height = ["4.9 m", 10, 20]
+    theta0 = [0, 40]
+
+    [[point]]                     # and/or points given one by one
+    height = 38.6
+
+A *point* is one scene up to its pluviation seed; its *ensemble* is its DEM-FE runs over
+the packings. ``seed`` may itself be swept (then its values are the packings). BIMPAM
+depends on no packing: it runs once for each distinct launch (height, theta0, block).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+from ..errors import ParameterError
+from ..scenes.impact.scene import ImpactScene
+
+#: The models a campaign may run.
+MODELS = ("dem-fe", "bimpam")
+#: The campaign file's own keys.
+TOP_KEYS = ("scene", "scale", "packings", "seeds", "models", "set", "sweep", "point")
+#: The scene keys BIMPAM reads (the launch and the block).
+BIMPAM_KEYS = ("height", "theta0", "block_radius", "block_mass")
+#: The keys a point may set: every scene key, and the scale.
+SCENE_KEYS = tuple(f.name for f in fields(ImpactScene)) + ("scale",)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a campaign.
+
+    Attributes
+    ----------
+    key : str
+        Its name in ``DIR/runs/<key>.h5``: the model and a hash of everything it depends on.
+    model : str
+        "dem-fe" or "bimpam".
+    point : dict
+        The swept keys' values, in scene-file units (theta0 in degrees), seed excluded.
+    seed : int or None
+        The pluviation seed (None for BIMPAM).
+    scene : ImpactScene
+    """
+
+    key: str
+    model: str
+    point: dict
+    seed: int | None
+    scene: ImpactScene
+
+
+@dataclass
+class Campaign:
+    """What a campaign file asks for.
+
+    Attributes
+    ----------
+    base : dict
+        Scene-file keys of every run (the scene file's, the scale, ``[set]``).
+    axes : tuple of str
+        The swept keys, in the order they are given.
+    points : list of dict
+        Each point's values of the swept keys (scene-file units, as given).
+    seeds : tuple of int or None
+        The packings of every point; None when ``seed`` is an axis.
+    models : tuple of str
+    source : str
+        The file it was read from ("" if built in Python).
+    """
+
+    base: dict
+    axes: tuple
+    points: list
+    seeds: tuple | None
+    models: tuple
+    source: str = ""
+
+    @classmethod
+    def from_toml(cls, path) -> "Campaign":
+        """Read and check a campaign file (every run's scene is built, so a bad key or value
+        is refused before any work, naming the point)."""
+        from ..io.toml import read_toml
+
+        path = Path(path)
+        return cls.from_dict(read_toml(path, "campaign file"), base_dir=path.parent,
+                             source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict, base_dir=".", source: str = "") -> "Campaign":
+        """A campaign from the keys of a campaign file (``scene`` relative to ``base_dir``)."""
+        from ..io.toml import read_toml
+
+        unknown = sorted(set(data) - set(TOP_KEYS))
+        if unknown:
+            raise ParameterError(f"unknown campaign key(s) {unknown}; known: {list(TOP_KEYS)} "
+                                 "(scene keys go under [set], [sweep] or [[point]])")
+        base = {}
+        if "scene" in data:
+            if not isinstance(data["scene"], str):
+                raise ParameterError(f"scene must be the path of a scene file, got "
+                                     f"{data['scene']!r}")
+            base.update(read_toml(Path(base_dir) / data["scene"], "scene file"))
+        if "scale" in data:
+            base["scale"] = data["scale"]
+        base.update(_table(data, "set"))
+        sweep = _table(data, "sweep")
+        for key, values in sweep.items():
+            if not isinstance(values, list) or not values:
+                raise ParameterError(f"[sweep] {key} must be a non-empty list of values, got "
+                                     f"{values!r}")
+        explicit = data.get("point", [])
+        if not isinstance(explicit, list) or not all(isinstance(p, dict) for p in explicit):
+            raise ParameterError("point must be a list of tables ([[point]] in TOML)")
+        for keys in [sweep] + explicit:
+            _check_scene_keys(keys)
+        axes = tuple(dict.fromkeys(itertools.chain(sweep, *explicit)))
+        grid = [dict(zip(sweep, combo)) for combo in itertools.product(*sweep.values())] \
+            if sweep else []
+        points = grid + [dict(p) for p in explicit] or [{}]
+        models = data.get("models", list(MODELS))
+        if (not isinstance(models, list) or not models
+                or any(m not in MODELS for m in models)):
+            raise ParameterError(f"models must be a non-empty list of {list(MODELS)}, got "
+                                 f"{models!r}")
+        campaign = cls(base, axes, points, _seeds(data, base, "seed" in axes),
+                       tuple(dict.fromkeys(models)), source)
+        campaign.runs()  # every scene built and checked now
+        return campaign
+
+    # ------------------------------------------------------------ the runs
+    def scene(self, point: dict, seed: int | None = None) -> ImpactScene:
+        """The scene of ``point`` (and ``seed``), or an error that names the point."""
+        values = {**self.base, **point}
+        if seed is not None:
+            values["seed"] = seed
+        try:
+            return ImpactScene.from_dict(values)
+        except ParameterError as error:
+            raise ParameterError(f"point {_shown(point) or '(the base scene)'}: {error}") from None
+
+    def runs(self) -> list[Run]:
+        """Every run, DEM-FE (point by point, packing by packing) then BIMPAM (one per
+        distinct launch), each once."""
+        out, seen = [], set()
+        for point in self.points:
+            seeds = [None] if self.seeds is None else self.seeds
+            for seed in seeds:
+                scene = self.scene(point, seed)
+                shown = {k: v for k, v in file_values(scene, point).items() if k != "seed"}
+                if "dem-fe" in self.models:
+                    out.append(Run(run_key("dem-fe", scene), "dem-fe", shown, scene.seed, scene))
+                key = run_key("bimpam", scene)
+                if "bimpam" in self.models and key not in seen:
+                    seen.add(key)
+                    launch = {k: v for k, v in shown.items() if k in BIMPAM_KEYS}
+                    out.append(Run(key, "bimpam", launch, None, scene))
+        keys = [r.key for r in out]
+        if len(set(keys)) != len(keys):
+            twice = sorted({k for k in keys if keys.count(k) > 1})
+            raise ParameterError(f"the campaign asks for the same run more than once ({twice}): "
+                                 "two points or seeds give the same scene")
+        return out
+
+    def ensemble_axes(self) -> tuple:
+        """The keys that tell one point from another (the axes but the seed)."""
+        return tuple(a for a in self.axes if a != "seed")
+
+
+def run_key(model: str, scene: ImpactScene) -> str:
+    """``<model>-<hash>``: the hash of what the run depends on (every scene value for a DEM-FE
+    run, the launch and the block for BIMPAM; SI, JSON with sorted keys)."""
+    values = asdict(scene)
+    if model == "bimpam":
+        values = {k: values[k] for k in BIMPAM_KEYS}
+    text = json.dumps({"model": model, "scene": values}, sort_keys=True, default=float)
+    return f"{model}-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
+
+
+def file_values(scene: ImpactScene, point: dict) -> dict:
+    """The values of ``point``'s keys in ``scene``, in scene-file units (theta0 in degrees,
+    the rest SI; the scale as given)."""
+    out = {}
+    for key in point:
+        if key == "scale":
+            out[key] = point[key]
+        elif key == "theta0":
+            out[key] = float(f"{math.degrees(scene.theta0):.12g}")
+        else:
+            out[key] = getattr(scene, key)
+    return out
+
+
+def _table(data: dict, name: str) -> dict:
+    value = data.get(name, {})
+    if not isinstance(value, dict):
+        raise ParameterError(f"{name} must be a table ([{name}] in TOML), got {value!r}")
+    _check_scene_keys(value, f"[{name}] ")
+    return value
+
+
+def _check_scene_keys(keys, where: str = "") -> None:
+    unknown = sorted(set(keys) - set(SCENE_KEYS))
+    if unknown:
+        raise ParameterError(f"{where}unknown scene key(s) {unknown}; known: {sorted(SCENE_KEYS)}")
+
+
+def _seeds(data: dict, base: dict, seed_swept: bool):
+    """The packings of every point: ``seeds``, or ``packings`` seeds from the scene's."""
+    if seed_swept:
+        if "packings" in data or "seeds" in data:
+            raise ParameterError("seed is swept, so its values are the packings: give neither "
+                                 "packings nor seeds")
+        return None
+    if "seeds" in data:
+        if "packings" in data:
+            raise ParameterError("give either packings or seeds, not both")
+        seeds = data["seeds"]
+        if (not isinstance(seeds, list) or not seeds
+                or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)):
+            raise ParameterError(f"seeds must be a non-empty list of whole numbers >= 0, got "
+                                 f"{seeds!r} [-]")
+        if len(set(seeds)) != len(seeds):
+            raise ParameterError(f"seeds must differ from each other, got {seeds!r} [-]")
+        return tuple(seeds)
+    n = data.get("packings", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ParameterError(f"packings must be a whole number >= 1, got {n!r} [-]")
+    first = base.get("seed", ImpactScene.seed)
+    if isinstance(first, bool) or not isinstance(first, int) or first < 0:
+        raise ParameterError(f"seed must be a whole number >= 0, got {first!r} [-]")
+    return tuple(range(first, first + n))
+
+
+def _shown(point: dict) -> str:
+    return ", ".join(f"{k} = {v!r}" for k, v in point.items())

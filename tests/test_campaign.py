@@ -1,0 +1,187 @@
+"""Campaigns: the file expands into the runs it names and refuses bad input before any work;
+the ensemble interval has its stated coverage; a campaign on a local Dask cluster writes one
+file per run, resumes where it stopped (reproducing a deleted run bit for bit) and rebuilds
+its tables from the files alone."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from rockimpact.campaign import Campaign, execute, interval, report
+from rockimpact.errors import ParameterError
+
+from helpers import SMALL_SCENE
+
+def test_a_grid_and_listed_points_give_every_run_once_bimpam_once_per_launch():
+    c = Campaign.from_dict({"scale": "demo", "packings": 2,
+                            "sweep": {"height": ["4.9 m", 10.0], "theta0": [0, 20],
+                                      "farfield": ["fe", "rigid"]},
+                            "point": [{"height": 20.0}]})
+    runs = c.runs()
+    dem = [r for r in runs if r.model == "dem-fe"]
+    bimpam = [r for r in runs if r.model == "bimpam"]
+    assert len(c.points) == 2 * 2 * 2 + 1 and len(dem) == 9 * 2
+    # BIMPAM depends on the launch, not on the far field or the packing
+    assert len(bimpam) == 2 * 2 + 1
+    assert len({r.key for r in runs}) == len(runs)
+    assert {r.seed for r in dem} == {1, 2}  # the scene's seed and the next
+    listed = [r for r in dem if r.point == {"height": 20.0}]
+    assert len(listed) == 2 and listed[0].scene.theta0 == 0.0
+    inclined = next(r for r in dem if r.point.get("theta0") == 20)
+    assert inclined.scene.theta0 == pytest.approx(math.radians(20))  # degrees in the file
+    assert inclined.scene.dem_width == 2.0  # the demo scale under every point
+    assert c.ensemble_axes() == ("height", "theta0", "farfield")
+
+
+def test_a_swept_seed_is_the_ensemble_and_the_keys_follow_the_scene():
+    c = Campaign.from_dict({"scale": "demo", "models": ["dem-fe"],
+                            "sweep": {"seed": [3, 5], "height": [4.9]}})
+    runs = c.runs()
+    assert [r.seed for r in runs] == [3, 5] and c.ensemble_axes() == ("height",)
+    same = Campaign.from_dict({"scale": "demo", "models": ["dem-fe"], "seeds": [3, 5],
+                               "set": {"height": "4.9 m"}})
+    assert [r.key for r in same.runs()] == [r.key for r in runs]
+    other = Campaign.from_dict({"scale": "demo", "models": ["dem-fe"], "seeds": [3],
+                                "set": {"height": 5.0}})
+    assert other.runs()[0].key not in {r.key for r in runs}
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"sweeps": {"height": [1]}}, r"unknown campaign key\(s\) \['sweeps'\]"),
+    ({"sweep": {"hieght": [1]}}, r"unknown scene key\(s\) \['hieght'\]"),
+    ({"set": {"mass": 1}}, r"\[set\] unknown scene key\(s\) \['mass'\]"),
+    ({"sweep": {"height": 4.9}}, r"\[sweep\] height must be a non-empty list"),
+    ({"sweep": {"height": [4.9, -1.0]}}, r"point height = -1.0: height must be positive .*\[m\]"),
+    ({"point": [{"theta0": 95}]}, r"point theta0 = 95: theta0 must lie in \[0, 90\) \[deg\]"),
+    ({"sweep": {"height": ["5 kg"]}}, r"height = '5 kg' is not in units of m"),
+    ({"packings": 0}, r"packings must be a whole number >= 1, got 0 \[-\]"),
+    ({"seeds": [1, 1]}, r"seeds must differ"),
+    ({"seeds": [1], "packings": 2}, r"either packings or seeds"),
+    ({"sweep": {"seed": [1, 2]}, "packings": 2}, r"seed is swept"),
+    ({"models": ["fem"]}, r"models must be a non-empty list of \['dem-fe', 'bimpam'\]"),
+    ({"sweep": {"height": [2.0, 2.0]}}, r"the same run more than once"),
+])
+def test_bad_campaigns_are_refused_before_any_work_naming_key_value_and_unit(data, message):
+    with pytest.raises(ParameterError, match=message):
+        Campaign.from_dict({"scale": "demo", **data})
+
+
+def test_a_campaign_file_reads_its_scene_relative_to_itself(tmp_path):
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "scenes" / "small.toml").write_text(SMALL_SCENE)
+    (tmp_path / "c.toml").write_text('scene = "scenes/small.toml"\n[sweep]\nheight = [1, 2]\n')
+    c = Campaign.from_toml(tmp_path / "c.toml")
+    assert {r.scene.dem_width for r in c.runs()} == {1.0}
+    (tmp_path / "bad.toml").write_text('scene = "missing.toml"\n')
+    with pytest.raises(ParameterError, match="scene file .*missing.toml does not exist"):
+        Campaign.from_toml(tmp_path / "bad.toml")
+
+
+def test_the_interval_is_students_and_covers_the_mean_95_percent_of_the_time():
+    n, mean, std, half = interval([1.0, 2.0, 3.0, float("nan"), None])
+    # t_{0.975, 2} = 4.3027 (any table of Student's t)
+    assert (n, mean, std) == (3, 2.0, 1.0) and half == pytest.approx(4.3027 / math.sqrt(3),
+                                                                     rel=1e-4)
+    assert math.isnan(interval([5.0])[3]) and interval([5.0])[1] == 5.0
+    rng = np.random.default_rng(7)
+    samples = rng.normal(3.0, 2.0, size=(4000, 5))
+    covered = 0
+    for row in samples:
+        _, m, _, h = interval(row)
+        covered += abs(m - 3.0) <= h
+    assert covered / len(samples) == pytest.approx(0.95, abs=0.012)  # 3.5 binomial sigmas
+
+
+@pytest.fixture(scope="module")
+def small_campaign(tmp_path_factory, stratum_cache):
+    """Two heights x two packings of the 1 m stratum and BIMPAM, on a local cluster of two
+    workers."""
+    import os
+
+    folder = tmp_path_factory.mktemp("campaign")
+    (folder / "small.toml").write_text(SMALL_SCENE)
+    (folder / "heights.toml").write_text(
+        'scene = "small.toml"\npackings = 2\n[sweep]\nheight = ["1 m", 2.0]\n')
+    old = os.environ.get("ROCKIMPACT_CACHE")
+    os.environ["ROCKIMPACT_CACHE"] = str(stratum_cache)
+    try:
+        c = Campaign.from_toml(folder / "heights.toml")
+        outcome = execute(c, folder / "out", workers=2, progress=False, say=lambda text: None)
+        yield c, folder, outcome
+    finally:
+        if old is None:
+            os.environ.pop("ROCKIMPACT_CACHE")
+        else:
+            os.environ["ROCKIMPACT_CACHE"] = old
+
+
+def test_a_campaign_writes_one_file_per_run_and_gathers_their_ensembles(small_campaign):
+    from rockimpact.io.results import read_results
+    from rockimpact.parallel import available_cores
+
+    c, folder, outcome = small_campaign
+    out = folder / "out"
+    assert not outcome.failed and len(outcome.ran) == 6 and outcome.workers == 2
+    assert outcome.threads_per_worker == max(1, available_cores() // 2)
+    gathered, paths = report(c, out)
+    assert not gathered.missing and len(gathered.rows) == 6
+    for run in c.runs():
+        r = read_results(out / "runs" / f"{run.key}.h5")
+        assert r["attrs"]["campaign_model"] == run.model
+        assert json.loads(r["attrs"]["campaign_point"]) == run.point
+        if run.model == "dem-fe":  # its packing's seed, stored with it
+            assert r["attrs"]["seed"] == run.seed == r["summary"]["stratum.seed"]
+    with open(paths["table"]) as f:
+        table = list(csv.DictReader(f))
+    with open(paths["ensemble"]) as f:
+        ensemble = list(csv.DictReader(f))
+    assert len(table) == 6 and len(ensemble) == 2
+    for point in ensemble:
+        peaks = [float(r["a_z_peak_g"]) for r in table
+                 if r["model"] == "dem-fe" and r["height"] == point["height"]]
+        bimpam = [float(r["a_z_peak_g"]) for r in table
+                  if r["model"] == "bimpam" and r["height"] == point["height"]]
+        assert int(point["n"]) == len(peaks) == 2 and len(bimpam) == 1
+        assert float(point["a_z_peak_g_mean"]) == pytest.approx(np.mean(peaks), rel=1e-12)
+        assert float(point["a_z_peak_g_std"]) == pytest.approx(np.std(peaks, ddof=1), rel=1e-12)
+        assert float(point["bimpam_a_z_peak_g"]) == bimpam[0]
+        assert float(point["a_z_peak_g_mean"]) > 5  # an impact, not zeros
+    assert [p.rsplit("/", 1)[1] for p in paths["figures"]] == ["height.png"]
+
+
+def test_a_rerun_skips_what_is_done_and_redoes_a_lost_run_bit_for_bit(small_campaign):
+    from rockimpact.io.results import read_summary
+
+    c, folder, _ = small_campaign
+    out = folder / "out"
+    lost = next(r for r in c.runs() if r.model == "dem-fe" and r.seed == 2)
+    path = out / "runs" / f"{lost.key}.h5"
+    before, _ = read_summary(path)
+    kept = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.h5") if p != path}
+    path.unlink()
+    again = execute(c, out, workers=2, progress=False, say=lambda text: None)
+    assert again.ran == [lost.key] and len(again.done) == 5 and not again.pluviated
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.h5")
+            if p != path} == kept
+    after, _ = read_summary(path)
+    for key in ("a_z_peak_g", "u_z_max", "e_z", "t_az_peak", "energy_error"):
+        assert after[key] == before[key], key  # the same packing, threads and code
+
+
+def test_report_rebuilds_the_tables_from_the_runs_on_disk(small_campaign, capsys):
+    from rockimpact.cli import main
+
+    c, folder, _ = small_campaign
+    out = folder / "out"
+    report(c, out)
+    table = (out / "campaign.csv").read_text()
+    (out / "campaign.csv").unlink()
+    (out / "ensemble.csv").unlink()
+    assert main(["campaign", str(folder / "heights.toml"), "--out", str(out), "--report",
+                 "--json", "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["finished"] == 6 and summary["missing"] == 0 and "ran" not in summary
+    assert (out / "campaign.csv").read_text() == table
