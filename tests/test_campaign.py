@@ -80,6 +80,15 @@ def test_a_campaign_file_reads_its_scene_relative_to_itself(tmp_path):
         Campaign.from_toml(tmp_path / "bad.toml")
 
 
+def test_the_example_campaign_files_are_valid():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).parents[1] / "examples" / "campaigns").glob("*.toml"))
+    assert files
+    for path in files:
+        assert Campaign.from_toml(path).runs()
+
+
 def test_the_interval_is_students_and_covers_the_mean_95_percent_of_the_time():
     n, mean, std, half = interval([1.0, 2.0, 3.0, float("nan"), None])
     # t_{0.975, 2} = 4.3027 (any table of Student's t)

@@ -241,6 +241,11 @@ def figures(gathered: Gathered, campaign: Campaign, folder: Path) -> list:
                            ".", color=colour, alpha=0.5, markersize=4)
         unit = gathered.units.get(axis, "")
         for panel, out in zip(panels.flat, OUTPUTS):
+            if not any(math.isfinite(_number(r.get(f"{out}_mean", r.get(f"bimpam_{out}"))))
+                       for r in rows):
+                panel.text(0.5, 0.5, "undefined at these points\n(e.g. e_x without a "
+                           "horizontal launch)", ha="center", va="center",
+                           transform=panel.transAxes, fontsize=8)
             panel.set_xlabel(f"{axis} [{unit}]" if unit else axis)
             panel.set_ylabel(LABELS[out])
             panel.grid(alpha=0.3)
