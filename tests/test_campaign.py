@@ -33,7 +33,9 @@ def test_a_grid_and_listed_points_give_every_run_once_bimpam_once_per_launch():
     inclined = next(r for r in dem if r.point.get("theta0") == 20)
     assert inclined.scene.theta0 == pytest.approx(math.radians(20))  # degrees in the file
     assert inclined.scene.dem_width == 2.0  # the demo scale under every point
-    assert c.ensemble_axes() == ("height", "theta0", "farfield")
+    assert c.ensemble_axes() == ("height", "theta0", "farfield") and c.checkpoint_every is None
+    assert Campaign.from_dict({"scale": "demo", "checkpoint_every": "20 ms"}).checkpoint_every \
+        == pytest.approx(0.02)
 
 
 def test_a_swept_seed_is_the_ensemble_and_the_keys_follow_the_scene():
@@ -63,6 +65,8 @@ def test_a_swept_seed_is_the_ensemble_and_the_keys_follow_the_scene():
     ({"sweep": {"seed": [1, 2]}, "packings": 2}, r"seed is swept"),
     ({"models": ["fem"]}, r"models must be a non-empty list of \['dem-fe', 'bimpam'\]"),
     ({"sweep": {"height": [2.0, 2.0]}}, r"the same run more than once"),
+    ({"checkpoint_every": -0.1}, r"checkpoint_every must be positive and finite, got -0.1 \[s\]"),
+    ({"checkpoint_every": "2 m"}, r"checkpoint_every = '2 m' is not in units of s"),
 ])
 def test_bad_campaigns_are_refused_before_any_work_naming_key_value_and_unit(data, message):
     with pytest.raises(ParameterError, match=message):
@@ -194,3 +198,31 @@ def test_report_rebuilds_the_tables_from_the_runs_on_disk(small_campaign, capsys
     summary = json.loads(capsys.readouterr().out)
     assert summary["finished"] == 6 and summary["missing"] == 0 and "ran" not in summary
     assert (out / "campaign.csv").read_text() == table
+
+
+def test_a_task_that_died_goes_on_from_its_checkpoint(small_campaign):
+    """A checkpoint left in stage iii by a run of one thread (as a worker has) and no run
+    file: the rerun goes on from it, to the summary the uninterrupted run gave."""
+    from rockimpact.io.checkpoint import Checkpoints
+    from rockimpact.io.results import read_summary
+    from rockimpact.parallel import at_most
+    from rockimpact.scenes import impact as im
+
+    c, folder, outcome = small_campaign
+    out = folder / "out"
+    run = next(r for r in c.runs() if r.model == "dem-fe" and r.seed == 1)
+    path = out / "runs" / f"{run.key}.h5"
+    before, _ = read_summary(path)
+    checkpoint = out / "checkpoints" / f"{run.key}.h5"
+    with at_most(outcome.threads_per_worker):  # the worker's threads
+        im.prepare(run.scene, checkpoints=Checkpoints(checkpoint, 0.004))
+    path.unlink()
+    resumed = Campaign.from_toml(folder / "heights.toml")
+    resumed.checkpoint_every = 0.005
+    again = execute(resumed, out, workers=2, progress=False, say=lambda text: None)
+    assert again.ran == [run.key] and again.restarted[run.key] > 0
+    after, _ = read_summary(path)
+    assert after["restarted_at_step"] == again.restarted[run.key]
+    for key in ("a_z_peak_g", "u_z_max", "e_z", "t_az_peak", "energy_error"):
+        assert after[key] == before[key], key
+    assert not checkpoint.exists()  # spent once the run is whole

@@ -105,6 +105,12 @@ def test_triggers_combine():
         if every(c):
             hits.append(k)
     assert hits == [3, 5, 8, 10]
+    later, hits = Every(seconds=0.25, start=0.32), []  # from 0.32 s on: 0.57 s, 0.82 s
+    for k in range(1, 11):
+        c.step, c.time = k, k * 0.1
+        if later(c):
+            hits.append(k)
+    assert hits == [6, 9] and repr(later) == "Every(seconds=0.25, start=0.32)"
 
 
 def test_run_until_a_condition_and_recorders():

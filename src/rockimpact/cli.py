@@ -8,7 +8,8 @@
                       [--option NAME=VALUE ...] [--json] [--out FILE]
     rockimpact bimpam sweep --heights H ... --thetas DEG ... --out DIR [--me MPa]
     rockimpact impact [SCENE.toml] [--height H] [--theta DEG] [--scale demo|paper]
-                      [--farfield NAME] [--paraview] [--json] [--out DIR]
+                      [--farfield NAME] [--paraview] [--checkpoint-every T] [--json] [--out DIR]
+    rockimpact impact --restart DIR/checkpoint.h5 --out DIR2
     rockimpact campaign FILE --out DIR [--workers N | --scheduler ADDRESS] [--report]
                         [--json] [--quiet]
     rockimpact bench {throughput,stability} [args...]
@@ -75,30 +76,37 @@ IMPACT_FILES = ("scene.toml", "impact.h5", "impact_block.png", "impact_energy.pn
 def _impact(args) -> int:
     from .io import output_folder
     from .scenes import impact as im
-    from .scenes.impact.plots import plot_block, plot_energy, plot_probes
-    from .scenes.impact.scene import check_theta0_degrees
-    from .summary import ImpactSummary
 
-    overrides = {k: v for k, v in (("height", args.height), ("farfield", args.farfield))
-                 if v is not None}
-    if args.theta is not None:
-        check_theta0_degrees("--theta", args.theta)
-        overrides["theta0"] = math.radians(args.theta)
-    # the command line wins over the file; every check before any work
-    if args.scene:
-        scene = im.ImpactScene.from_toml(args.scene, args.scale, **overrides)
+    checkpoints = None
+    if args.restart:
+        scene = _restarted_scene(args)
     else:
-        scene = im.ImpactScene.from_dict({}, args.scale, **overrides)
+        scene = _impact_scene(args)
     stratum = im.stratum_from_file(args.stratum, scene) if args.stratum else None
-    out = output_folder(args.out, IMPACT_FILES, args.overwrite)
+    if args.checkpoint_every is not None:
+        from .errors import ParameterError, check_positive
+        from .io.checkpoint import Checkpoints
+
+        check_positive("--checkpoint-every", args.checkpoint_every, "s")
+        if args.paraview:
+            raise ParameterError("--paraview and --checkpoint-every do not combine yet (the "
+                                 "ParaView writers hold open files a checkpoint cannot keep)")
+        checkpoints = Checkpoints(Path(args.out) / "checkpoint.h5", args.checkpoint_every)
+    out = output_folder(args.out, IMPACT_FILES + ("checkpoint.h5",), args.overwrite)
     (out / "scene.toml").write_text(scene.to_toml())
+    if args.restart:
+        result = im.resume(args.restart, progress=not args.quiet, checkpoints=checkpoints)
+        return _impact_outputs(args, out, result)
     if stratum is None:
         _announce_pluviation(scene)
     try:
-        prepared = im.prepare(scene, progress=not args.quiet, stratum=stratum)
+        prepared = im.prepare(scene, progress=not args.quiet, stratum=stratum,
+                              checkpoints=checkpoints)
     except KeyboardInterrupt:
         print(f"rockimpact impact: interrupted while preparing the stratum and stage iii; "
-              f"only {out / 'scene.toml'} was written", file=sys.stderr)
+              f"only {out / 'scene.toml'}" + (f" and the last {checkpoints.path.name}"
+                                             if checkpoints else "")
+              + " were written", file=sys.stderr)
         return 130
     if args.paraview:
         from .io.paraview import FarFieldWriter, GrainWriter
@@ -109,7 +117,60 @@ def _impact(args) -> int:
         if sim.farfield.mesh is not None:
             sim.recorders.append(FarFieldWriter(out / "paraview" / "farfield.xdmf",
                                                 sim.farfield.mesh, Every(seconds=2e-3)))
-    result = im.run(scene, progress=not args.quiet, prepared=prepared)
+    result = im.run(scene, progress=not args.quiet, prepared=prepared, checkpoints=checkpoints)
+    return _impact_outputs(args, out, result)
+
+
+def _impact_scene(args):
+    """The scene of the impact command: the file (or the scale's values), the flags over
+    it; every check before any work."""
+    from .scenes import impact as im
+    from .scenes.impact.scene import check_theta0_degrees
+
+    overrides = {k: v for k, v in (("height", args.height), ("farfield", args.farfield))
+                 if v is not None}
+    if args.theta is not None:
+        check_theta0_degrees("--theta", args.theta)
+        overrides["theta0"] = math.radians(args.theta)
+    if args.scene:
+        return im.ImpactScene.from_toml(args.scene, args.scale, **overrides)
+    return im.ImpactScene.from_dict({}, args.scale, **overrides)
+
+
+def _restarted_scene(args):
+    """The scene of the checkpoint ``--restart`` names (read without its state); a restart
+    takes no other scene."""
+    import tomllib
+
+    import h5py
+
+    from .errors import ParameterError
+    from .scenes import impact as im
+
+    given = [flag for flag, value in (("a scene file", args.scene), ("--scale", args.scale),
+                                      ("--height", args.height), ("--theta", args.theta),
+                                      ("--farfield", args.farfield), ("--stratum", args.stratum),
+                                      ("--paraview", args.paraview or None)) if value]
+    if given:
+        raise ParameterError(f"--restart goes on with the run of its checkpoint, whose scene it "
+                             f"holds: give no {', '.join(given)}")
+    path = Path(args.restart)
+    try:
+        with h5py.File(path, "r") as f:
+            text = f.attrs["scene_file"]
+    except (OSError, KeyError) as error:
+        raise ParameterError(f"--restart {path} is not a checkpoint written by --checkpoint-every "
+                             f"({type(error).__name__}: {error})") from None
+    return im.ImpactScene.from_dict(tomllib.loads(text))
+
+
+def _impact_outputs(args, out: Path, result) -> int:
+    """Write the impact's results and figures into ``out`` and print its summary."""
+    from .scenes import impact as im
+    from .scenes.impact.plots import plot_block, plot_energy, plot_probes
+    from .summary import ImpactSummary
+
+    scene = result.prepared.scene
     bimpam = im.bimpam_beside(scene)
     s, r, b = result.summary, result.report, bimpam.summary
     h5 = im.write_run(out / "impact.h5", result, bimpam)
@@ -168,6 +229,7 @@ def _campaign(args) -> int:
                "missing": len(gathered.missing), "points": len(gathered.ensemble), **paths}
     if outcome is not None:
         summary.update({"ran": len(outcome.ran), "skipped": len(outcome.done),
+                        "restarted": outcome.restarted,
                         "failed": outcome.failed, "pluviated": len(outcome.pluviated),
                         "interrupted": outcome.interrupted, "workers": outcome.workers,
                         "threads_per_worker": outcome.threads_per_worker,
@@ -510,6 +572,12 @@ def main(argv=None) -> int:
                     "instead of the scene's own")
     im.add_argument("--paraview", action="store_true", help="also write grain and force VTU "
                     "frames (PVD index) and the far field's XDMF series, every 2 ms")
+    im.add_argument("--checkpoint-every", type=float, default=None, metavar="T",
+                    help="write the whole state to OUT/checkpoint.h5 every T seconds of "
+                    "simulated time (stage iii and the impact)")
+    im.add_argument("--restart", default=None, metavar="CHECKPOINT", help="go on with the run "
+                    "of a checkpoint to its end (the uninterrupted run's result, bit for bit on "
+                    "the same machine, backend and threads)")
     im.add_argument("--json", action="store_true", help="print the summary as JSON")
     im.add_argument("--quiet", action="store_true", help="no progress bar")
     im.add_argument("--out", default="results/impact", help="output folder")

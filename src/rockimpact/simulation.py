@@ -347,18 +347,20 @@ class Simulation:
                 if until(self) or (max_steps is not None and steps_done >= max_steps):
                     break
         except BaseException:  # Ctrl-C or an error: writers still close their files
-            self._finish_recorders(strict=False)
+            self.finish_recorders(strict=False)
             raise
         finally:
             self.wall_seconds += _time.perf_counter() - start
             if bar is not None:
                 bar.close(self)
-        self._finish_recorders()
+        self.finish_recorders()
         return self
 
-    def _finish_recorders(self, strict: bool = True) -> None:
-        """Every recorder's ``finish``. Not ``strict`` (a run already stopped by an
-        exception), a recorder that fails only warns, so that exception is the one raised."""
+    def finish_recorders(self, strict: bool = True) -> None:
+        """Every recorder's ``finish``, as at the end of :meth:`run` (also for a run read
+        from a checkpoint whose stop came at the checkpoint's step). Not ``strict`` (a run
+        already stopped by an exception), a recorder that fails only warns, so that
+        exception is the one raised."""
         try:
             snap = self.snapshot()
         except Exception as e:

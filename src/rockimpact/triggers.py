@@ -34,18 +34,21 @@ class Trigger:
 
 class Every(Trigger):
     """Fires every ``steps`` steps, or each time another ``seconds`` [s] of simulated time
-    has passed. ``Every()`` fires every step."""
+    has passed since ``start`` [s] (0 by default). ``Every()`` fires every step."""
 
-    def __init__(self, steps: int | None = None, seconds: float | None = None):
+    def __init__(self, steps: int | None = None, seconds: float | None = None,
+                 start: float = 0.0):
         if steps is not None and seconds is not None:
             raise ValueError("Every takes steps or seconds, not both")
         if steps is not None and steps < 1:
             raise ValueError(f"Every(steps=) must be >= 1, got {steps}")
         if seconds is not None and not seconds > 0:
             raise ValueError(f"Every(seconds=) must be > 0, got {seconds} [s]")
+        if steps is not None and start:
+            raise ValueError("Every(steps=) counts the simulation's steps; start is for seconds")
         self.steps = 1 if steps is None and seconds is None else steps
-        self.seconds = seconds
-        self._next = seconds
+        self.seconds, self.start = seconds, float(start)
+        self._next = None if seconds is None else self.start + seconds
 
     def __call__(self, sim) -> bool:
         if self.steps is not None:
@@ -56,10 +59,12 @@ class Every(Trigger):
         return False
 
     def reset(self) -> None:
-        self._next = self.seconds
+        self._next = None if self.seconds is None else self.start + self.seconds
 
     def __repr__(self) -> str:
-        return f"Every(steps={self.steps})" if self.steps else f"Every(seconds={self.seconds})"
+        if self.steps:
+            return f"Every(steps={self.steps})"
+        return f"Every(seconds={self.seconds}" + (f", start={self.start})" if self.start else ")")
 
 
 class At(Trigger):

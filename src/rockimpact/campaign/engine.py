@@ -32,6 +32,8 @@ class Outcome:
     ----------
     done, ran : list of str
         Runs found finished on disk (skipped), and runs finished now.
+    restarted : dict
+        {key: step} of the runs that went on from a checkpoint.
     failed : dict
         {key: error} of runs that failed (after their retries).
     pluviated : list of str
@@ -48,6 +50,7 @@ class Outcome:
 
     done: list = field(default_factory=list)
     ran: list = field(default_factory=list)
+    restarted: dict = field(default_factory=dict)
     failed: dict = field(default_factory=dict)
     pluviated: list = field(default_factory=list)
     interrupted: bool = False
@@ -64,6 +67,7 @@ class Plan:
     done: list
     todo: list
     strata: dict  # cache key -> the scene of its first run
+    checkpoint_every: float | None = None
 
     def describe(self, campaign: Campaign) -> str:
         runs = campaign.runs()
@@ -95,7 +99,7 @@ def plan(campaign: Campaign, folder) -> Plan:
         key = cache_key(plu.parameters(), run.scene.seed)
         if key not in strata and not is_cached(plu, run.scene.seed):
             strata[key] = run.scene
-    return Plan(done, todo, strata)
+    return Plan(done, todo, strata, campaign.checkpoint_every)
 
 
 def execute(campaign: Campaign, folder, workers: int | None = None,
@@ -142,15 +146,17 @@ def _submit_and_wait(client, todo: Plan, folder: Path, cache: str, outcome: Outc
         stratum = None
         if run.model == "dem-fe":
             stratum = strata.get(cache_key(run.scene.pluviation().parameters(), run.scene.seed))
-        futures[client.submit(tasks.run, run, str(folder), cache, stratum, key=run.key,
-                              retries=1, pure=False)] = run
+        futures[client.submit(tasks.run, run, str(folder), cache, stratum,
+                              todo.checkpoint_every, key=run.key, retries=1, pure=False)] = run
     bar = tqdm(total=len(futures), unit="run", desc="campaign", disable=not progress)
     try:
         for future in as_completed(futures):
             run = futures[future]
             try:
-                future.result()
+                done = future.result()
                 outcome.ran.append(run.key)
+                if done["restarted_at_step"] >= 0:
+                    outcome.restarted[run.key] = done["restarted_at_step"]
             except Exception as error:  # noqa: BLE001 - reported, the others go on
                 outcome.failed[run.key] = f"{type(error).__name__}: {error}"
                 bar.write(f"campaign: run {run.key} ({_point(run)}) failed: "

@@ -8,6 +8,7 @@ may carry its unit)::
     scale = "demo"                # or the scale's values (optional; the file's, else paper)
     packings = 3                  # pluviation seeds seed, seed + 1, ... (or seeds = [1, 7])
     models = ["dem-fe", "bimpam"]
+    checkpoint_every = "20 ms"    # a task that dies goes on from there (optional)
 
     [set]                         # scene keys of every run
     max_time = "0.1 s"
@@ -39,7 +40,8 @@ from ..scenes.impact.scene import ImpactScene
 #: The models a campaign may run.
 MODELS = ("dem-fe", "bimpam")
 #: The campaign file's own keys.
-TOP_KEYS = ("scene", "scale", "packings", "seeds", "models", "set", "sweep", "point")
+TOP_KEYS = ("scene", "scale", "packings", "seeds", "models", "checkpoint_every", "set",
+            "sweep", "point")
 #: The scene keys BIMPAM reads (the launch and the block).
 BIMPAM_KEYS = ("height", "theta0", "block_radius", "block_mass")
 #: The keys a point may set: every scene key, and the scale.
@@ -87,6 +89,9 @@ class Campaign:
     models : tuple of str
     source : str
         The file it was read from ("" if built in Python).
+    checkpoint_every : float or None
+        Each DEM-FE run writes its state every that many seconds of simulated time to
+        ``DIR/checkpoints/<key>.h5``, from which a task that died goes on [s]; None: never.
     """
 
     base: dict
@@ -95,6 +100,7 @@ class Campaign:
     seeds: tuple | None
     models: tuple
     source: str = ""
+    checkpoint_every: float | None = None
 
     @classmethod
     def from_toml(cls, path) -> "Campaign":
@@ -144,7 +150,7 @@ class Campaign:
             raise ParameterError(f"models must be a non-empty list of {list(MODELS)}, got "
                                  f"{models!r}")
         campaign = cls(base, axes, points, _seeds(data, base, "seed" in axes),
-                       tuple(dict.fromkeys(models)), source)
+                       tuple(dict.fromkeys(models)), source, _checkpoint_every(data))
         campaign.runs()  # every scene built and checked now
         return campaign
 
@@ -250,6 +256,22 @@ def _seeds(data: dict, base: dict, seed_swept: bool):
     if isinstance(first, bool) or not isinstance(first, int) or first < 0:
         raise ParameterError(f"seed must be a whole number >= 0, got {first!r} [-]")
     return tuple(range(first, first + n))
+
+
+def _checkpoint_every(data: dict) -> float | None:
+    """The checkpoint interval [s] (a number of seconds, or a value with its unit)."""
+    from ..errors import check_positive
+    from ..units import in_unit
+
+    value = data.get("checkpoint_every")
+    if value is None:
+        return None
+    if isinstance(value, str):
+        value = in_unit("checkpoint_every", value, "s")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"checkpoint_every must be a number [s], got {value!r}")
+    check_positive("checkpoint_every", value, "s")
+    return float(value)
 
 
 def _shown(point: dict) -> str:

@@ -43,17 +43,27 @@ def pluviate(scene, cache: str) -> str:
     return stratum.key
 
 
-def run(spec: Run, folder: str, cache: str, stratum: str | None = None) -> dict:
+def checkpoint_path(folder, key: str) -> Path:
+    """Where the DEM-FE run ``key`` of the campaign in ``folder`` keeps its checkpoint."""
+    return Path(folder) / "checkpoints" / f"{key}.h5"
+
+
+def run(spec: Run, folder: str, cache: str, stratum: str | None = None,
+        checkpoint_every: float | None = None) -> dict:
     """Run ``spec`` and write ``DIR/runs/<key>.h5``; ``stratum`` (the key a pluviation task
-    returned) only orders it after that task. Returns {"key", "seconds"}."""
+    returned) only orders it after that task. A DEM-FE run writes its checkpoint every
+    ``checkpoint_every`` [s] of simulated time, and goes on from the one it finds (a task
+    that died). Returns {"key", "seconds", "restarted_at_step"}."""
     start = time.perf_counter()
     path = run_path(folder, spec.key)
+    restarted = -1
     with cache_at(cache):
         if spec.model == "dem-fe":
-            _dem_fe(spec, path)
+            restarted = _dem_fe(spec, path, checkpoint_path(folder, spec.key), checkpoint_every)
         else:
             _bimpam(spec, path)
-    return {"key": spec.key, "seconds": time.perf_counter() - start}
+    return {"key": spec.key, "seconds": time.perf_counter() - start,
+            "restarted_at_step": restarted}
 
 
 def _attrs(spec: Run) -> dict:
@@ -66,13 +76,32 @@ def _attrs(spec: Run) -> dict:
             "threads": report["threads"], "threading_layer": report["threading_layer"]}
 
 
-def _dem_fe(spec: Run, path: Path) -> None:
+def _dem_fe(spec: Run, path: Path, checkpoint: Path, every: float | None) -> int:
+    """The run, from its checkpoint if there is one; returns the step it went on from (-1:
+    from the start)."""
+    import warnings
+
+    from ..errors import ParameterError
+    from ..io.checkpoint import Checkpoints
     from ..scenes import impact as im
 
-    result = im.run(spec.scene)
+    checkpoints = Checkpoints(checkpoint, every) if every else None
+    result = None
+    if checkpoint.exists():
+        try:
+            result = im.resume(checkpoint, checkpoints=checkpoints)
+        except ParameterError as error:  # unreadable: set aside, run from the start
+            aside = checkpoint.with_name(checkpoint.name + ".unreadable")
+            checkpoint.replace(aside)
+            warnings.warn(f"{error}; it is set aside as {aside.name} and the run starts again",
+                          RuntimeWarning, stacklevel=2)
+    if result is None:
+        result = im.run(spec.scene, checkpoints=checkpoints)
     if result.interrupted:  # an interrupted run is no result: nothing is written
         raise KeyboardInterrupt(f"run {spec.key} was interrupted")
     im.write_run(path, result, im.bimpam_beside(spec.scene), attrs=_attrs(spec))
+    checkpoint.unlink(missing_ok=True)  # the run is whole: its checkpoint is spent
+    return int(result.report["restarted_at_step"])
 
 
 def _bimpam(spec: Run, path: Path) -> None:

@@ -21,6 +21,7 @@ from .search import (
 
 __all__ = ["COPLANAR", "ContactKernels", "build_pairs", "carry_pair_history", "cell_sort",
            "closest_on_triangle", "drift", "facet_candidates", "fixed_power", "for_law",
+           "for_law_class",
            "grain_energies", "transpose_pairs"]
 
 #: The force kernels and whether each runs its loop in parallel.
@@ -68,7 +69,12 @@ _compiled: dict = {}
 def for_law(law) -> ContactKernels:
     """The force kernels compiled for ``law``'s class (each once per class and process, when
     first called; Numba's cache keeps them between processes)."""
-    cls = type(law)
+    return for_law_class(type(law))
+
+
+def for_law_class(cls) -> ContactKernels:
+    """:func:`for_law` of a law class (how a checkpoint names a law's kernels: compiled
+    functions pickled by value would compile again when read)."""
     if cls not in _compiled:
         f = law_functions(cls, ("force", "energy", "energy_reference"))
         for name in ("force", "energy"):

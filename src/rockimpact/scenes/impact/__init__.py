@@ -2,18 +2,19 @@
 stages (``stages``), the run and its report (``runner``), the figures (``plots``)."""
 
 from .runner import (
-    COORDINATION_Z_OVER_R, PROBES_X_OVER_R, PROBES_Z_OVER_R, ImpactRun, bimpam_beside,
-    probe_centres, probe_radius, run, write_run,
+    COORDINATION_Z_OVER_R, PROBES_X_OVER_R, PROBES_Z_OVER_R, ImpactRun, Launch, bimpam_beside,
+    launch, probe_centres, probe_radius, resume, run, write_run,
 )
 from .scene import SCALES, UNITS, ImpactScene, scene_dict
 from .stages import (
     SETTLING_RESTITUTION, Prepared, Stratum, far_field, far_field_material, impact_operations,
-    pluviated_stratum, prepare, settling_operations, stratum_from_file, stratum_impedance,
+    pluviated_stratum, prepare, settle, settling_operations, stratum_from_file,
+    stratum_impedance,
 )
 
-__all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "PROBES_X_OVER_R",
+__all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "Launch", "PROBES_X_OVER_R",
            "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION", "Stratum",
            "UNITS", "bimpam_beside", "far_field", "far_field_material", "impact_operations",
-           "pluviated_stratum", "prepare", "probe_centres", "probe_radius", "run",
-           "scene_dict", "settling_operations", "stratum_from_file", "stratum_impedance",
-           "write_run"]
+           "launch", "pluviated_stratum", "prepare", "probe_centres", "probe_radius", "resume",
+           "run", "scene_dict", "settle", "settling_operations", "stratum_from_file",
+           "stratum_impedance", "write_run"]

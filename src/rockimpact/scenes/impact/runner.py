@@ -65,46 +65,127 @@ def probe_radius(scene: ImpactScene) -> float:
     return min(10.0 * scene.d50, 0.25 * scene.dem_width, 0.3 * scene.dem_depth)
 
 
+@dataclass
+class Launch:
+    """What the impact's report counts from: the simulation's state at the launch, the
+    impact's recorders and its stop criterion (a checkpoint keeps it with the run)."""
+
+    block: BlockRecorder
+    energy: CoupledEnergyRecorder
+    probes: ProbeRecorder
+    until: object
+    e_start: float
+    position0: np.ndarray
+    v0: np.ndarray
+    step0: int
+    t_start: float
+    phases0: dict
+    rebuilds0: int
+
+
 def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
-        prepared: Prepared | None = None) -> ImpactRun:
+        prepared: Prepared | None = None, checkpoints=None) -> ImpactRun:
     """Prepare (stages i-v) and run the impact until the block leaves the soil or
-    ``max_time``. A KeyboardInterrupt ends the run early, with what was recorded."""
-    prepared = prepared or prepare(scene, progress, backend)
-    sim = prepared.sim
+    ``max_time``. A KeyboardInterrupt ends the run early, with what was recorded.
+    ``checkpoints`` (:class:`~rockimpact.io.checkpoint.Checkpoints`) writes the whole state
+    as it goes, stage iii included; :func:`resume` goes on from it."""
+    prepared = prepared or prepare(scene, progress, backend, checkpoints=checkpoints)
+    return _impact(prepared, launch(prepared), progress, checkpoints)
+
+
+def launch(prepared: Prepared) -> Launch:
+    """The impact's recorders on the simulation just launched, and what its report counts
+    from."""
+    sim, scene = prepared.sim, prepared.scene
     surface = sim.block.position[2] - scene.block_radius
     block = BlockRecorder(Every())
     energy = CoupledEnergyRecorder(Every(steps=scene.sample_every))
     probes = ProbeRecorder(probe_centres(scene, surface), probe_radius(scene),
                            Every(steps=scene.sample_every))
     sim.recorders += [block, energy, probes]
-    e_start = sim.coupled_energy().total
-    position0, v0 = sim.block.position.copy(), sim.block.velocity.copy()
-    step0, t_start = sim.step, sim.time
-    phases0 = dict(sim.phase_seconds)
-    rebuilds0 = sim.neighbours.rebuilds
+    return Launch(block, energy, probes,
+                  until=When(rebounded) | At(seconds=sim.time + scene.max_time),
+                  e_start=sim.coupled_energy().total, position0=sim.block.position.copy(),
+                  v0=sim.block.velocity.copy(), step0=sim.step, t_start=sim.time,
+                  phases0=dict(sim.phase_seconds), rebuilds0=sim.neighbours.rebuilds)
 
+
+def resume(path, progress: bool = False, checkpoints=None) -> ImpactRun:
+    """Go on with the run whose checkpoint is ``path`` (in stage iii or in the impact) to
+    its end: the result of the uninterrupted run, bit for bit on the same machine, backend
+    and thread count. ``checkpoints`` writes further checkpoints (elsewhere, or none)."""
+    from ...io.checkpoint import read_checkpoint
+    from .stages import settle
+
+    state, attrs = read_checkpoint(path)
+    _warn_if_not_bit_for_bit(path, attrs)
+    prepared = state["prepared"]
+    step = prepared.sim.step
+    if state["phase"] == "equilibrium":
+        settle(prepared, state["until"], progress, checkpoints, resumed=True)
+        return _impact(prepared, launch(prepared), progress, checkpoints, restarted_at=step)
+    return _impact(prepared, state["launch"], progress, checkpoints, resumed=True,
+                   restarted_at=step)
+
+
+def _warn_if_not_bit_for_bit(path, attrs: dict) -> None:
+    """Say where the run that goes on from checkpoint ``path`` cannot be the uninterrupted
+    run's bit for bit: other threads, code or machine."""
+    import warnings
+
+    from ...io.results import provenance
+    from ...parallel import threading_report
+
+    now = {**provenance(), **threading_report()}
+    differ = [f"{k} {attrs.get(k)!r} there, {now[k]!r} here"
+              for k in ("threads", "git_commit", "cpu", "numba_version", "numpy_version")
+              if attrs.get(k) != now[k]]
+    if differ:
+        warnings.warn(f"checkpoint {path}: {'; '.join(differ)}: the run goes on, but its result "
+                      "may differ from the uninterrupted run's in the last bits (and more, "
+                      "through the packing's chaos)", RuntimeWarning, stacklevel=3)
+
+
+def _impact(prepared: Prepared, start: Launch, progress: bool, checkpoints,
+            resumed: bool = False, restarted_at: int = -1) -> ImpactRun:
+    """Run the impact from where the simulation stands (``resumed``: read from a checkpoint
+    written after a step, before its stop was asked) and report it (``restarted_at``: the
+    step of the checkpoint the run went on from, -1 for none)."""
+    from ...io.checkpoint import checkpointing
+
+    sim, scene = prepared.sim, prepared.scene
+    step_here = sim.step
     interrupted = False
     t0 = _time.perf_counter()
     try:
-        sim.run(until=When(rebounded) | At(seconds=sim.time + scene.max_time),
-                progress="impact" if progress else False)
+        if resumed and start.until(sim):  # it stopped at the checkpoint's step
+            sim.finish_recorders()
+        else:
+            context = {"phase": "impact", "prepared": prepared, "launch": start}
+            with checkpointing(sim, checkpoints, context, scene.to_toml(), scene.seed):
+                sim.run(until=start.until, progress="impact" if progress else False)
     except KeyboardInterrupt:  # the recorders have finished: their files are closed
         interrupted = True
-    tables = {"block": block.table, "energy": energy.table, "probes": probes.table}
-    last = {c: float(energy.table[c][-1]) for c in energy.table.columns} if len(energy.table) else {}
-    e_in = 0.5 * sim.block.mass * float(v0 @ v0)
+    tables = {"block": start.block.table, "energy": start.energy.table,
+              "probes": start.probes.table}
+    energy = start.energy.table
+    last = {c: float(energy[c][-1]) for c in energy.columns} if len(energy) else {}
+    e_in = 0.5 * sim.block.mass * float(start.v0 @ start.v0)
     summary = ImpactSummary.from_block_table(
-        block.table, position0, v0, sim.block.velocity,
-        (last["total"] - e_start) / e_in if last else 0.0, sim.dt, sim.block.mass,
+        start.block.table, start.position0, start.v0, sim.block.velocity,
+        (last["total"] - start.e_start) / e_in if last else 0.0, sim.dt, sim.block.mass,
         sim.block.radius)
-    peak_az = float(np.max(block.table["az"])) if len(block.table) else 0.0
+    peak_az = float(np.max(start.block.table["az"])) if len(start.block.table) else 0.0
     report = run_report(prepared, peak_az, last)
-    seconds, steps = _time.perf_counter() - t0, sim.step - step0
+    seconds, steps = _time.perf_counter() - t0, sim.step - start.step0
     report.update({"seconds": seconds, "interrupted": interrupted, "steps": steps,
-                   "impact_time": sim.time - t_start,
-                   "psteps_per_s": len(sim.particles) * steps / seconds if seconds else 0.0,
-                   "rebuilds": sim.neighbours.rebuilds - rebuilds0,
-                   "phase_seconds": {k: v - phases0[k] for k, v in sim.phase_seconds.items()}})
+                   "impact_time": sim.time - start.t_start,
+                   "psteps_per_s": (len(sim.particles) * (sim.step - step_here) / seconds
+                                    if seconds else 0.0),
+                   "rebuilds": sim.neighbours.rebuilds - start.rebuilds0,
+                   "restarted_at_step": restarted_at,
+                   "phase_seconds": {k: v - start.phases0[k]
+                                     for k, v in sim.phase_seconds.items()}})
     return ImpactRun(prepared, tables, summary, report, interrupted)
 
 
@@ -118,7 +199,7 @@ REPORT_UNITS = {
     "energy.*": "J", "stratum.density": "kg/m3", "stratum.d??": "m", "stratum.source": "",
     "stratum.cache_key": "", "stratum.*": "-", "stages.*_seconds": "s",
     "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
-    "psteps_per_s": "1/s", "rebuilds": "-", "phase_seconds.*": "s",
+    "psteps_per_s": "1/s", "rebuilds": "-", "phase_seconds.*": "s", "restarted_at_step": "-",
 }
 
 

@@ -197,10 +197,12 @@ def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
 
 
 def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
-            stratum: Stratum | None = None) -> Prepared:
+            stratum: Stratum | None = None, checkpoints=None) -> Prepared:
     """Stages i-v: a simulation whose block has just touched the stratum. ``backend`` picks
     the kernels of the grains and of the far field; ``stratum`` is the scene's own
-    (:func:`pluviated_stratum`, the default) or one read by :func:`stratum_from_file`."""
+    (:func:`pluviated_stratum`, the default) or one read by :func:`stratum_from_file`;
+    ``checkpoints`` (:class:`~rockimpact.io.checkpoint.Checkpoints`) writes stage iii's
+    state as it goes."""
     stages = {}
     start = _time.perf_counter()
     # ii. the stratum (cached), in the box's coordinates, then moved under z = 0
@@ -221,17 +223,35 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     sim = Simulation(packing, settling, coupler=WallZoneCoupler(ff, subcycle=scene.subcycle),
                      safety=scene.safety, backend=backend, max_initial_overlap=0.05)
     sim.apply(*settling_operations(scene, material, staged))
-    if scene.equilibrium_time > 0:
-        sim.run(until=At(seconds=sim.time + scene.equilibrium_time),
-                progress="stage iii: equilibrium" if progress else False)
     stages["equilibrium_seconds"] = _time.perf_counter() - t0
-    stages["equilibrium_steps"] = sim.step
-    stages["equilibrium_kinetic_per_grain"] = float(
-        0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
-    stages["equilibrium_far_field_kinetic"] = ff.energy().kinetic
-    # iv and v
-    sim.apply(*impact_operations(scene, staged))
     facts = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
                                     "d10", "d50", "d60", "seed")}
     facts.update({"source": stratum.source, "cache_key": stratum.key})
-    return Prepared(sim, scene, material, facts, impedance, stages)
+    prepared = Prepared(sim, scene, material, facts, impedance, stages)
+    return settle(prepared, At(seconds=sim.time + scene.equilibrium_time), progress,
+                  checkpoints)
+
+
+def settle(prepared: Prepared, until, progress: bool = False, checkpoints=None,
+           resumed: bool = False) -> Prepared:
+    """Stage iii's joint relaxation until the trigger ``until``, from where the simulation
+    stands (``resumed``: read from a checkpoint written after a step, before its stop was
+    asked), then stages iv and v."""
+    from ...io.checkpoint import checkpointing
+
+    sim, scene, stages = prepared.sim, prepared.scene, prepared.stages
+    t0 = _time.perf_counter()
+    if resumed and until(sim):  # it stopped at the checkpoint's step
+        sim.finish_recorders()
+    elif scene.equilibrium_time > 0:
+        context = {"phase": "equilibrium", "prepared": prepared, "until": until}
+        with checkpointing(sim, checkpoints, context, scene.to_toml(), scene.seed):
+            sim.run(until=until, progress="stage iii: equilibrium" if progress else False)
+    stages["equilibrium_seconds"] += _time.perf_counter() - t0
+    stages["equilibrium_steps"] = sim.step
+    stages["equilibrium_kinetic_per_grain"] = float(
+        0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
+    stages["equilibrium_far_field_kinetic"] = sim.farfield.energy().kinetic
+    # iv and v
+    sim.apply(*impact_operations(scene, prepared.staged))
+    return prepared

@@ -1,0 +1,169 @@
+"""Checkpoints: the whole state of a run, written every T of simulated time, from which the
+run continues to the result the uninterrupted run gives, bit for bit on the same machine,
+backend and thread count.
+
+Layout of ``checkpoint.h5``::
+
+    /attrs      the provenance of :func:`rockimpact.io.results.provenance`, created, phase
+                (where the run stood: "equilibrium", stage iii, or "impact"), time [s],
+                step, threads, threading_layer, backend, seed, scene_file (TOML)
+    /grains/    position [m], velocity [m/s], angular_velocity [rad/s]: readable copies
+    /state      the state itself, a Python pickle (bytes): the Simulation (grains, contact
+                list and springs, block, walls, far-field fields, dashpots and geostatic
+                reactions, the law, clocks, ledgers, operations and their triggers, the
+                recorders and their tables) and the run's context (the scene, the stages'
+                reports, what the impact's report counts from)
+
+A pickle runs code when it is read: read only checkpoints you wrote. The file is written
+under a temporary name and renamed, so a crash while writing leaves the previous checkpoint
+whole.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import importlib
+import io
+import pickle
+import types
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..roles import Recorder
+from ..triggers import Every
+
+
+class _Pickler(pickle.Pickler):
+    """Pickles what the components hold of the code by name: the kernel modules (their
+    backends), a law's compiled force kernels, compiled functions of a module. (Numba
+    pickles a compiled function by value, and one read back compiles again, for seconds to
+    minutes; by name, it is the one this process has, or loads from Numba's cache.)"""
+
+    def reducer_override(self, obj):
+        from numba.core.dispatcher import Dispatcher
+
+        from ..dem import kernels
+
+        if isinstance(obj, types.ModuleType):
+            return importlib.import_module, (obj.__name__,)
+        if isinstance(obj, kernels.ContactKernels) and kernels.for_law_class(obj.law_class) is obj:
+            return kernels.for_law_class, (obj.law_class,)
+        if isinstance(obj, Dispatcher):
+            module, name = obj.py_func.__module__, obj.py_func.__name__
+            if getattr(importlib.import_module(module), name, None) is obj:
+                return _module_attribute, (module, name)
+        return NotImplemented
+
+
+def _module_attribute(module: str, name: str):
+    return getattr(importlib.import_module(module), name)
+
+
+def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -1) -> Path:
+    """Write ``state`` (a dict that holds ``sim`` and whatever the run needs to go on) to
+    ``path``; returns the path."""
+    from ..parallel import threading_report
+    from .results import provenance
+
+    buffer = io.BytesIO()
+    _Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(state)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    with h5py.File(tmp, "w") as f:
+        report = threading_report()
+        attrs = {**provenance(), "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+                 "phase": state.get("phase", ""), "time": float(sim.time), "step": int(sim.step),
+                 "threads": report["threads"], "threading_layer": report["threading_layer"],
+                 "backend": sim.backend, "seed": int(seed), "scene_file": scene_file}
+        f.attrs.update(attrs)
+        p = sim.particles
+        for name in ("position", "velocity", "angular_velocity"):
+            f.create_dataset(f"grains/{name}", data=getattr(p, name))
+        f.create_dataset("state", data=np.frombuffer(buffer.getbuffer(), dtype=np.uint8))
+    tmp.replace(path)
+    return path
+
+
+def read_checkpoint(path) -> tuple[dict, dict]:
+    """(state, attrs) of a checkpoint written by :func:`write_checkpoint`, or a
+    ParameterError that names the file and what is wrong with it."""
+    from ..errors import ParameterError
+
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"checkpoint {path}: no such file")
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = dict(f.attrs)
+            blob = f["state"][()].tobytes()
+        state = pickle.loads(blob)
+    except (OSError, KeyError, pickle.UnpicklingError, EOFError, AttributeError,
+            ImportError) as error:
+        raise ParameterError(f"checkpoint {path} cannot be read as a rockimpact checkpoint "
+                             f"({type(error).__name__}: {error})") from None
+    return state, attrs
+
+
+class Checkpointer(Recorder):
+    """Writes a checkpoint of ``sim`` with the run's ``context`` to ``path`` every
+    ``every`` [s] of simulated time from now. It must be the last recorder, so that the
+    state it saves has every other recorder's sample of the step (the run's stop criterion
+    is asked after the recorders: a run that goes on from the checkpoint asks it first).
+
+    Parameters
+    ----------
+    sim : Simulation
+    path : str or Path
+    every : float
+        [s] of simulated time.
+    context : dict
+        What the run needs besides ``sim`` to go on (its phase, its stop criterion, ...).
+    scene_file, seed
+        Stored as attributes, to be read without unpickling.
+    """
+
+    def __init__(self, sim, path, every: float, context: dict, scene_file: str = "",
+                 seed: int = -1):
+        from ..errors import check_positive
+
+        check_positive("checkpoint interval", every, "s")
+        self.sim, self.path, self.context = sim, Path(path), context
+        self.scene_file, self.seed = scene_file, seed
+        self.trigger = Every(seconds=float(every), start=sim.time)
+        self.written = 0
+
+    def record(self, snapshot) -> None:
+        write_checkpoint(self.path, {"sim": self.sim, **self.context}, self.sim,
+                         self.scene_file, self.seed)
+        self.written += 1
+
+
+@dataclass(frozen=True)
+class Checkpoints:
+    """Where a run writes its checkpoint (``path``, replaced each time) and how often
+    (``every`` [s] of simulated time)."""
+
+    path: Path
+    every: float
+
+
+@contextlib.contextmanager
+def checkpointing(sim, checkpoints: Checkpoints | None, context: dict, scene_file: str = "",
+                  seed: int = -1):
+    """``sim`` writes ``checkpoints`` with ``context`` while inside (nothing if None); a
+    checkpointer it already holds (it was read from a checkpoint) is dropped first."""
+    sim.recorders[:] = [r for r in sim.recorders if not isinstance(r, Checkpointer)]
+    if checkpoints is None:
+        yield None
+        return
+    recorder = Checkpointer(sim, checkpoints.path, checkpoints.every, context, scene_file, seed)
+    sim.recorders.append(recorder)
+    try:
+        yield recorder
+    finally:
+        sim.recorders.remove(recorder)

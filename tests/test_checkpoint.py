@@ -1,0 +1,98 @@
+"""Checkpoint and restart of one impact: a run that goes on from a checkpoint written in
+stage iii or in the impact gives the uninterrupted run's tables bit for bit (same backend,
+threads and machine), and writing checkpoints changes nothing."""
+
+import contextlib
+import io
+import json
+import re
+
+import numpy as np
+import pytest
+
+from helpers import SMALL_SCENE
+
+
+def impact(*args) -> tuple[int, dict]:
+    from rockimpact.cli import main
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        code = main(["impact", *map(str, args), "--json", "--quiet"])
+    return code, json.loads(buffer.getvalue()) if code == 0 else {}
+
+
+def same_tables(a: dict, b: dict) -> list:
+    """The columns of the block, energy and probe tables that differ between two runs."""
+    return [(name, column) for name in ("block", "energy", "probes") for column in a[name]
+            if not np.array_equal(a[name][column], b[name][column])]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, stratum_cache):
+    """The small impact without checkpoints, with one every 4 ms, and restarted from the
+    last of those (in the impact)."""
+    folder = tmp_path_factory.mktemp("checkpoints")
+    (folder / "scene.toml").write_text(SMALL_SCENE)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+        plain = impact(folder / "scene.toml", "--out", folder / "plain")
+        written = impact(folder / "scene.toml", "--out", folder / "written",
+                         "--checkpoint-every", 0.004)
+        restarted = impact("--restart", folder / "written" / "checkpoint.h5", "--out",
+                           folder / "restarted")
+    return folder, plain, written, restarted
+
+
+def test_a_restart_in_the_impact_gives_the_uninterrupted_tables_bit_for_bit(runs):
+    from rockimpact.io.checkpoint import read_checkpoint
+    from rockimpact.io.results import read_results
+
+    folder, plain, written, restarted = runs
+    assert plain[0] == written[0] == restarted[0] == 0
+    _, attrs = read_checkpoint(folder / "written" / "checkpoint.h5")
+    assert attrs["phase"] == "impact" and attrs["time"] > 0.01  # after stage iii's 10 ms
+    a, b, c = (read_results(folder / name / "impact.h5")
+               for name in ("plain", "written", "restarted"))
+    assert not same_tables(a, b)  # writing checkpoints changes nothing
+    assert not same_tables(a, c)  # going on from one neither
+    assert a["summary"]["a_z_peak_g"] == c["summary"]["a_z_peak_g"] > 5
+    steps = c["summary"]["restarted_at_step"]
+    assert c["summary"]["stages.equilibrium_steps"] < steps < steps + c["summary"]["steps"]
+    assert a["summary"]["restarted_at_step"] == -1
+
+
+def test_a_restart_in_stage_iii_gives_the_uninterrupted_tables_bit_for_bit(runs, stratum_cache,
+                                                                          monkeypatch):
+    from rockimpact.io.checkpoint import Checkpoints, read_checkpoint
+    from rockimpact.io.results import read_results
+    from rockimpact.scenes import impact as im
+
+    folder = runs[0]
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    path = folder / "stage_iii" / "checkpoint.h5"
+    # stage iii lasts 10 ms: its last checkpoint is at 8 ms
+    scene = im.ImpactScene.from_toml(folder / "scene.toml")
+    im.prepare(scene, checkpoints=Checkpoints(path, 0.004))
+    _, attrs = read_checkpoint(path)
+    assert attrs["phase"] == "equilibrium" and 0.006 < attrs["time"] < 0.01
+    again = im.resume(path)
+    plain = read_results(folder / "plain" / "impact.h5")
+    assert not same_tables(plain, {k: again.tables[k].as_dict() for k in again.tables})
+    assert again.report["restarted_at_step"] == attrs["step"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--restart", "missing.h5", "--height", "2"], "--restart goes on .* give no --height"),
+    (["--restart", "missing.h5"], "--restart missing.h5 is not a checkpoint"),
+    (["--scale", "demo", "--checkpoint-every", "-1"],
+     r"--checkpoint-every must be positive .* \[s\]"),
+    (["--scale", "demo", "--checkpoint-every", "0.01", "--paraview"],
+     "--paraview and --checkpoint-every"),
+])
+def test_bad_restarts_are_refused_before_any_work(args, message, tmp_path, capsys):
+    from rockimpact.cli import main
+
+    assert main(["impact", *args, "--out", str(tmp_path / "o")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "o").exists()
