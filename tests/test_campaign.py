@@ -28,8 +28,10 @@ def test_a_grid_and_listed_points_give_every_run_once_bimpam_once_per_launch():
     assert len(bimpam) == 2 * 2 + 1
     assert len({r.key for r in runs}) == len(runs)
     assert {r.seed for r in dem} == {1, 2}  # the scene's seed and the next
-    listed = [r for r in dem if r.point == {"height": 20.0}]
+    # a listed point's other axes come from the base scene
+    listed = [r for r in dem if r.point == {"height": 20.0, "theta0": 0.0, "farfield": "fe"}]
     assert len(listed) == 2 and listed[0].scene.theta0 == 0.0
+    assert {tuple(r.point) for r in bimpam} == {("height", "theta0")}
     inclined = next(r for r in dem if r.point.get("theta0") == 20)
     assert inclined.scene.theta0 == pytest.approx(math.radians(20))  # degrees in the file
     assert inclined.scene.dem_width == 2.0  # the demo scale under every point
@@ -64,7 +66,10 @@ def test_a_swept_seed_is_the_ensemble_and_the_keys_follow_the_scene():
     ({"seeds": [1], "packings": 2}, r"either packings or seeds"),
     ({"sweep": {"seed": [1, 2]}, "packings": 2}, r"seed is swept"),
     ({"models": ["fem"]}, r"models must be a non-empty list of \['dem-fe', 'bimpam'\]"),
-    ({"sweep": {"height": [2.0, 2.0]}}, r"the same run more than once"),
+    ({"sweep": {"height": [2.0, 2.0]}},
+     r"the same run twice: point height = 2.0 and point height = 2.0 .*\(seed 1\)"),
+    ({"set": {"height": 2.0}, "sweep": {"height": [3.0]}}, r"\['height'\] given both"),
+    ({"set": {"seed": 4}, "seeds": [1, 2]}, r"seeds are given twice"),
     ({"checkpoint_every": -0.1}, r"checkpoint_every must be positive and finite, got -0.1 \[s\]"),
     ({"checkpoint_every": "2 m"}, r"checkpoint_every = '2 m' is not in units of s"),
 ])
@@ -87,7 +92,7 @@ def test_a_campaign_file_reads_its_scene_relative_to_itself(tmp_path):
 def test_the_example_campaign_files_are_valid():
     from pathlib import Path
 
-    files = sorted((Path(__file__).parents[1] / "examples" / "campaigns").glob("*.toml"))
+    files = sorted((Path(__file__).parents[1] / "examples").glob("campaign*.toml"))
     assert files
     for path in files:
         assert Campaign.from_toml(path).runs()
@@ -132,6 +137,9 @@ def small_campaign(tmp_path_factory, stratum_cache):
 
 
 def test_a_campaign_writes_one_file_per_run_and_gathers_their_ensembles(small_campaign):
+    from scipy.stats import t
+
+    from rockimpact.campaign import OUTPUTS
     from rockimpact.io.results import read_results
     from rockimpact.parallel import available_cores
 
@@ -152,15 +160,26 @@ def test_a_campaign_writes_one_file_per_run_and_gathers_their_ensembles(small_ca
     with open(paths["ensemble"]) as f:
         ensemble = list(csv.DictReader(f))
     assert len(table) == 6 and len(ensemble) == 2
+    head = list(table[0])
+    assert head[:10] == ["key", "model", "height", "seed", "a_z_peak_g", "t_az_peak",
+                         "a_x_peak_g", "t_ax_peak", "u_z_max", "u_x_final"]
+    assert {"git_commit", "threads", "cpu", "rockimpact_version"} <= set(head)
+    assert {r["threads"] for r in table} == {str(outcome.threads_per_worker)}
     for point in ensemble:
-        peaks = [float(r["a_z_peak_g"]) for r in table
-                 if r["model"] == "dem-fe" and r["height"] == point["height"]]
-        bimpam = [float(r["a_z_peak_g"]) for r in table
-                  if r["model"] == "bimpam" and r["height"] == point["height"]]
-        assert int(point["n"]) == len(peaks) == 2 and len(bimpam) == 1
-        assert float(point["a_z_peak_g_mean"]) == pytest.approx(np.mean(peaks), rel=1e-12)
-        assert float(point["a_z_peak_g_std"]) == pytest.approx(np.std(peaks, ddof=1), rel=1e-12)
-        assert float(point["bimpam_a_z_peak_g"]) == bimpam[0]
+        assert int(point["n"]) == 2 and ";" not in point["made_by"]
+        for name in OUTPUTS:
+            values = [float(r[name]) for r in table
+                      if r["model"] == "dem-fe" and r["height"] == point["height"]]
+            bimpam = [float(r[name]) for r in table
+                      if r["model"] == "bimpam" and r["height"] == point["height"]]
+            assert len(values) == 2 and len(bimpam) == 1
+            half = t.ppf(0.975, 1) * np.std(values, ddof=1) / math.sqrt(2)
+            assert float(point[f"{name}_mean"]) == pytest.approx(np.mean(values), rel=1e-12)
+            assert float(point[f"{name}_std"]) == pytest.approx(np.std(values, ddof=1),
+                                                                rel=1e-12)
+            assert float(point[f"{name}_ci95"]) == pytest.approx(half, rel=1e-12)
+            assert int(point[f"{name}_n"]) == 2
+            assert float(point[f"bimpam_{name}"]) == bimpam[0]
         assert float(point["a_z_peak_g_mean"]) > 5  # an impact, not zeros
     assert [p.rsplit("/", 1)[1] for p in paths["figures"]] == ["height.png"]
 
@@ -172,16 +191,18 @@ def test_a_rerun_skips_what_is_done_and_redoes_a_lost_run_bit_for_bit(small_camp
     out = folder / "out"
     lost = next(r for r in c.runs() if r.model == "dem-fe" and r.seed == 2)
     path = out / "runs" / f"{lost.key}.h5"
-    before, _ = read_summary(path)
+    before = read_summary(path)[0]
     kept = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.h5") if p != path}
     path.unlink()
     again = execute(c, out, workers=2, progress=False, say=lambda text: None)
     assert again.ran == [lost.key] and len(again.done) == 5 and not again.pluviated
     assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.h5")
             if p != path} == kept
-    after, _ = read_summary(path)
+    after = read_summary(path)[0]
     for key in ("a_z_peak_g", "u_z_max", "e_z", "t_az_peak", "energy_error"):
         assert after[key] == before[key], key  # the same packing, threads and code
+    nothing = execute(c, out, workers=2, progress=False, say=lambda text: None)
+    assert not nothing.ran and len(nothing.done) == 6 and nothing.workers == 0  # no cluster
 
 
 def test_report_rebuilds_the_tables_from_the_runs_on_disk(small_campaign, capsys):
@@ -212,7 +233,7 @@ def test_a_task_that_died_goes_on_from_its_checkpoint(small_campaign):
     out = folder / "out"
     run = next(r for r in c.runs() if r.model == "dem-fe" and r.seed == 1)
     path = out / "runs" / f"{run.key}.h5"
-    before, _ = read_summary(path)
+    before = read_summary(path)[0]
     checkpoint = out / "checkpoints" / f"{run.key}.h5"
     with at_most(outcome.threads_per_worker):  # the worker's threads
         im.prepare(run.scene, checkpoints=Checkpoints(checkpoint, 0.004))
@@ -221,8 +242,48 @@ def test_a_task_that_died_goes_on_from_its_checkpoint(small_campaign):
     resumed.checkpoint_every = 0.005
     again = execute(resumed, out, workers=2, progress=False, say=lambda text: None)
     assert again.ran == [run.key] and again.restarted[run.key] > 0
-    after, _ = read_summary(path)
+    after = read_summary(path)[0]
     assert after["restarted_at_step"] == again.restarted[run.key]
     for key in ("a_z_peak_g", "u_z_max", "e_z", "t_az_peak", "energy_error"):
         assert after[key] == before[key], key
     assert not checkpoint.exists()  # spent once the run is whole
+
+
+def test_a_campaign_runs_on_an_existing_cluster_given_its_address(tmp_path):
+    """--scheduler: the runs go to the cluster at that address (here a local one of a
+    single worker, BIMPAM only)."""
+    import logging
+
+    from distributed import LocalCluster
+
+    c = Campaign.from_dict({"scale": "demo", "models": ["bimpam"],
+                            "sweep": {"height": [4.9, 10.0], "theta0": [0, 30]}})
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+        outcome = execute(c, tmp_path, scheduler=cluster.scheduler_address, progress=False,
+                          say=lambda text: None)
+    assert outcome.scheduler == cluster.scheduler_address and outcome.workers == 1
+    assert sorted(outcome.ran) == sorted(r.key for r in c.runs()) and not outcome.failed
+    gathered, _ = report(c, tmp_path)
+    peaks = {(r["height"], r["theta0"]): r["bimpam_a_z_peak_g"] for r in gathered.ensemble}
+    assert len(peaks) == 4 and peaks[(10.0, 0.0)] > peaks[(4.9, 0.0)] > 0  # harder from higher
+
+
+def test_a_run_that_fails_is_named_and_the_command_says_so(tmp_path, monkeypatch, capsys):
+    """A stratum cache that cannot be written (its folder is a file): the stratum task fails
+    (after its retry), the run that needs it is reported failed with its point, nothing is
+    written under its name, and the command exits with status 1."""
+    from rockimpact.cli import main
+
+    (tmp_path / "small.toml").write_text(SMALL_SCENE)
+    (tmp_path / "c.toml").write_text('scene = "small.toml"\nmodels = ["dem-fe"]\n'
+                                     '[sweep]\nheight = [1.5]\n')
+    (tmp_path / "not-a-folder").write_text("")
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path / "not-a-folder"))
+    code = main(["campaign", str(tmp_path / "c.toml"), "--out", str(tmp_path / "out"),
+                 "--json", "--quiet", "--workers", "1"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1 and summary["finished"] == 0 and summary["missing"] == 1
+    (key, error), = summary["failed"].items()
+    assert key.startswith("dem-fe-") and "not-a-folder" in error
+    assert not list((tmp_path / "out" / "runs").glob("*.h5"))

@@ -57,8 +57,9 @@ def test_a_restart_in_the_impact_gives_the_uninterrupted_tables_bit_for_bit(runs
     assert not same_tables(a, b)  # writing checkpoints changes nothing
     assert not same_tables(a, c)  # going on from one neither
     assert a["summary"]["a_z_peak_g"] == c["summary"]["a_z_peak_g"] > 5
-    steps = c["summary"]["restarted_at_step"]
-    assert c["summary"]["stages.equilibrium_steps"] < steps < steps + c["summary"]["steps"]
+    restarted = c["summary"]["restarted_at_step"]
+    stage_iii = c["summary"]["stages.equilibrium_steps"]
+    assert stage_iii < restarted < stage_iii + c["summary"]["steps"]  # inside the impact
     assert a["summary"]["restarted_at_step"] == -1
 
 
@@ -80,6 +81,26 @@ def test_a_restart_in_stage_iii_gives_the_uninterrupted_tables_bit_for_bit(runs,
     plain = read_results(folder / "plain" / "impact.h5")
     assert not same_tables(plain, {k: again.tables[k].as_dict() for k in again.tables})
     assert again.report["restarted_at_step"] == attrs["step"]
+
+
+def test_a_checkpoint_of_the_step_that_ends_stage_iii_goes_on_to_the_same_tables(
+        runs, stratum_cache, monkeypatch):
+    """A checkpoint every step: the last one is of the step at which stage iii stops (its
+    stop criterion is asked after the checkpoint); going on from it asks it first."""
+    from rockimpact.io.checkpoint import Checkpoints, read_checkpoint
+    from rockimpact.io.results import read_results
+    from rockimpact.scenes import impact as im
+
+    folder = runs[0]
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    path = folder / "every_step" / "checkpoint.h5"
+    scene = im.ImpactScene.from_toml(folder / "scene.toml")
+    prepared = im.prepare(scene, checkpoints=Checkpoints(path, 1e-9))
+    state, attrs = read_checkpoint(path)
+    assert attrs["step"] == prepared.stages["equilibrium_steps"]  # the last step of stage iii
+    again = im.resume((state, attrs))
+    plain = read_results(folder / "plain" / "impact.h5")
+    assert not same_tables(plain, {k: again.tables[k].as_dict() for k in again.tables})
 
 
 @pytest.mark.parametrize("args, message", [

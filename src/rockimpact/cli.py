@@ -94,18 +94,19 @@ def _impact(args) -> int:
         checkpoints = Checkpoints(Path(args.out) / "checkpoint.h5", args.checkpoint_every)
     out = output_folder(args.out, IMPACT_FILES + ("checkpoint.h5",), args.overwrite)
     (out / "scene.toml").write_text(scene.to_toml())
-    if args.restart:
-        result = im.resume(args.restart, progress=not args.quiet, checkpoints=checkpoints)
-        return _impact_outputs(args, out, result)
-    if stratum is None:
+    if stratum is None and not args.restart:
         _announce_pluviation(scene)
     try:
+        if args.restart:
+            return _impact_outputs(args, out, im.resume(args.restart, progress=not args.quiet,
+                                                        checkpoints=checkpoints))
         prepared = im.prepare(scene, progress=not args.quiet, stratum=stratum,
                               checkpoints=checkpoints)
     except KeyboardInterrupt:
+        kept = checkpoints is not None and checkpoints.path.exists()
         print(f"rockimpact impact: interrupted while preparing the stratum and stage iii; "
-              f"only {out / 'scene.toml'}" + (f" and the last {checkpoints.path.name}"
-                                             if checkpoints else "")
+              f"only {out / 'scene.toml'}"
+              + (f" and the last checkpoint, {checkpoints.path}," if kept else "")
               + " were written", file=sys.stderr)
         return 130
     if args.paraview:
@@ -142,9 +143,8 @@ def _restarted_scene(args):
     takes no other scene."""
     import tomllib
 
-    import h5py
-
     from .errors import ParameterError
+    from .io.checkpoint import read_checkpoint_attrs
     from .scenes import impact as im
 
     given = [flag for flag, value in (("a scene file", args.scene), ("--scale", args.scale),
@@ -154,13 +154,7 @@ def _restarted_scene(args):
     if given:
         raise ParameterError(f"--restart goes on with the run of its checkpoint, whose scene it "
                              f"holds: give no {', '.join(given)}")
-    path = Path(args.restart)
-    try:
-        with h5py.File(path, "r") as f:
-            text = f.attrs["scene_file"]
-    except (OSError, KeyError) as error:
-        raise ParameterError(f"--restart {path} is not a checkpoint written by --checkpoint-every "
-                             f"({type(error).__name__}: {error})") from None
+    text = read_checkpoint_attrs(args.restart, "--restart")["scene_file"]
     return im.ImpactScene.from_dict(tomllib.loads(text))
 
 
@@ -234,15 +228,23 @@ def _campaign(args) -> int:
                         "interrupted": outcome.interrupted, "workers": outcome.workers,
                         "threads_per_worker": outcome.threads_per_worker,
                         "seconds": outcome.seconds})
+    mixed = [point for point in gathered.ensemble if ";" in point["made_by"]]
+    summary["mixed_points"] = len(mixed)
     if args.json:
         print(json.dumps(summary))
     else:
         print(f"campaign {args.file}: {summary['finished']} of {summary['runs']} runs finished"
-              + (f" ({summary['ran']} now, {summary['skipped']} before, "
-                 f"{len(outcome.failed)} failed) in {outcome.seconds:.0f} s on "
-                 f"{outcome.workers} worker(s)" if outcome else "")
+              + (f" ({summary['ran']} now, {len(outcome.restarted)} of them from a "
+                 f"checkpoint, {summary['skipped']} before, {len(outcome.failed)} failed) in "
+                 f"{outcome.seconds:.0f} s on {outcome.workers} worker(s)"
+                 + (f" x {outcome.threads_per_worker} Numba thread(s)"
+                    if outcome.threads_per_worker else "") if outcome else "")
               + f"; tables {paths['table']}, {paths['ensemble']}, {paths['h5']}"
               + (f"; figures in {out / 'figures'}" if paths["figures"] else ""))
+    if mixed and not args.quiet:
+        print(f"campaign: {len(mixed)} point(s) mix runs of other commits, versions, threads or "
+              "CPUs (ensemble.csv, made_by): rerun those runs to compare like with like",
+              file=sys.stderr)
     if outcome is not None and outcome.interrupted:
         return 130
     return 1 if outcome is not None and outcome.failed else 0

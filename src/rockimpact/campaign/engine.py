@@ -37,7 +37,7 @@ class Outcome:
     failed : dict
         {key: error} of runs that failed (after their retries).
     pluviated : list of str
-        Strata pluviated now (cache keys).
+        Strata prepared now (pluviated, or their P-wave speed measured; cache keys).
     interrupted : bool
         Ctrl-C stopped it (every finished run is kept).
     workers, threads_per_worker : int
@@ -66,8 +66,7 @@ class Plan:
 
     done: list
     todo: list
-    strata: dict  # cache key -> the scene of its first run
-    checkpoint_every: float | None = None
+    strata: dict  # cache key -> the scenes of its runs, one per law
 
     def describe(self, campaign: Campaign) -> str:
         runs = campaign.runs()
@@ -76,30 +75,38 @@ class Plan:
         text = (f"campaign: {len(runs)} runs ({points} point(s), {packings}, models "
                 f"{', '.join(campaign.models)}); {len(self.done)} done, {len(self.todo)} to run")
         if self.strata:
-            grains, seconds = zip(*(s.pluviation().estimate(s.seed) for s in self.strata.values()))
+            grains, seconds = zip(*(s[0].pluviation().estimate(s[0].seed)
+                                    for s in self.strata.values()))
             took = f"{max(seconds) / 60:.0f} min" if max(seconds) >= 90 else f"{max(seconds):.0f} s"
             text += (f"; {len(self.strata)} {'stratum' if len(self.strata) == 1 else 'strata'} "
-                     f"to pluviate first (the largest about {max(grains):,} grains, roughly "
-                     f"{took} on two cores)")
+                     f"to pluviate (or measure) first (the largest about {max(grains):,} "
+                     f"grains, roughly {took} on two cores)")
         return text
 
 
 def plan(campaign: Campaign, folder) -> Plan:
-    """Which runs of ``campaign`` have a file in ``folder`` and which not; the strata the
-    latter need that the cache lacks."""
-    from ..io.packings import cache_key, is_cached
+    """Which runs of ``campaign`` have a file in ``folder`` and which not (a finished run's
+    checkpoint is spent: deleted); the strata the latter need that the cache lacks, or
+    lacks the P-wave speed of under one of their laws."""
+    from ..scenes.impact.stages import stratum_is_ready
 
     done, todo, strata = [], [], {}
     for run in campaign.runs():
-        (done if tasks.run_path(folder, run.key).exists() else todo).append(run)
+        finished = tasks.run_path(folder, run.key).exists()
+        (done if finished else todo).append(run)
+        if finished:
+            tasks.checkpoint_path(folder, run.key).unlink(missing_ok=True)
     for run in todo:
-        if run.model != "dem-fe":
-            continue
-        plu = run.scene.pluviation()
-        key = cache_key(plu.parameters(), run.scene.seed)
-        if key not in strata and not is_cached(plu, run.scene.seed):
-            strata[key] = run.scene
-    return Plan(done, todo, strata, campaign.checkpoint_every)
+        if run.model == "dem-fe" and not stratum_is_ready(run.scene):
+            laws = strata.setdefault(_stratum_key(run.scene), {})
+            laws.setdefault(str(run.scene.law), run.scene)
+    return Plan(done, todo, {k: list(v.values()) for k, v in strata.items()})
+
+
+def _stratum_key(scene) -> str:
+    from ..io.packings import cache_key
+
+    return cache_key(scene.pluviation().parameters(), scene.seed)
 
 
 def execute(campaign: Campaign, folder, workers: int | None = None,
@@ -122,33 +129,50 @@ def execute(campaign: Campaign, folder, workers: int | None = None,
     if not todo.todo:
         return outcome
     cache = str(cache_folder())
-    with _client(scheduler, workers, len(todo.todo), cache, outcome) as client:
-        say(f"campaign: {outcome.workers} worker(s)"
-            + (f" x {outcome.threads_per_worker} Numba thread(s)" if outcome.threads_per_worker
-               else "") + f", scheduler {outcome.scheduler}")
-        _submit_and_wait(client, todo, folder, cache, outcome, progress, say)
+    dem_fe = sum(run.model == "dem-fe" for run in todo.todo)  # BIMPAM's take milliseconds
+    try:
+        with _client(scheduler, workers, max(1, dem_fe), cache, outcome, say) as client:
+            say(f"campaign: {outcome.workers} worker(s)"
+                + (f" x {outcome.threads_per_worker} Numba thread(s)"
+                   if outcome.threads_per_worker else "")
+                + f", scheduler {outcome.scheduler}"
+                + (f", dashboard {client.dashboard_link}" if _has_dashboard(client) else "")
+                + f"; each run's progress in {folder / 'logs'}")
+            _submit_and_wait(client, todo, campaign.checkpoint_every, folder, cache, outcome,
+                             progress, say)
+    except KeyboardInterrupt:  # while the cluster started or closed
+        outcome.interrupted = True
+        say("campaign: interrupted; every finished run is kept, rerun the same command to do "
+            "the rest")
     outcome.seconds = time.perf_counter() - start
     return outcome
 
 
-def _submit_and_wait(client, todo: Plan, folder: Path, cache: str, outcome: Outcome,
-                     progress: bool, say) -> None:
+def _has_dashboard(client) -> bool:
+    """Whether the cluster serves Dask's dashboard (it needs bokeh)."""
+    try:
+        return bool(client.scheduler_info().get("services", {}).get("dashboard"))
+    except Exception:  # noqa: BLE001 - an old scheduler: no dashboard said
+        return False
+
+
+def _submit_and_wait(client, todo: Plan, every: float | None, folder: Path, cache: str,
+                     outcome: Outcome, progress: bool, say) -> None:
+    """Submit the stratum tasks, then the runs (each after its stratum's task, checkpoints
+    every ``every`` [s]), and gather them as they finish."""
     from distributed import as_completed
     from tqdm import tqdm
 
-    from ..io.packings import cache_key
-
-    strata = {key: client.submit(tasks.pluviate, scene, cache, key=f"pluviate-{key}",
+    strata = {key: client.submit(tasks.prepare_stratum, scenes, cache, key=f"stratum-{key}",
                                  retries=1, priority=10, pure=False)
-              for key, scene in todo.strata.items()}
+              for key, scenes in todo.strata.items()}
     futures = {}
     for run in todo.todo:
-        stratum = None
-        if run.model == "dem-fe":
-            stratum = strata.get(cache_key(run.scene.pluviation().parameters(), run.scene.seed))
-        futures[client.submit(tasks.run, run, str(folder), cache, stratum,
-                              todo.checkpoint_every, key=run.key, retries=1, pure=False)] = run
-    bar = tqdm(total=len(futures), unit="run", desc="campaign", disable=not progress)
+        stratum = strata.get(_stratum_key(run.scene)) if run.model == "dem-fe" else None
+        futures[client.submit(tasks.run, run, str(folder), cache, stratum, every,
+                              key=run.key, retries=1, pure=False)] = run
+    bar = tqdm(total=len(futures) + len(todo.done), initial=len(todo.done), unit="run",
+               desc="campaign", disable=not progress)
     try:
         for future in as_completed(futures):
             run = futures[future]
@@ -157,10 +181,12 @@ def _submit_and_wait(client, todo: Plan, folder: Path, cache: str, outcome: Outc
                 outcome.ran.append(run.key)
                 if done["restarted_at_step"] >= 0:
                     outcome.restarted[run.key] = done["restarted_at_step"]
+                for text in done["warnings"]:
+                    bar.write(f"campaign: run {run.key} ({_point(run)}): {text}", file=sys.stderr)
             except Exception as error:  # noqa: BLE001 - reported, the others go on
                 outcome.failed[run.key] = f"{type(error).__name__}: {error}"
                 bar.write(f"campaign: run {run.key} ({_point(run)}) failed: "
-                          f"{outcome.failed[run.key]}")
+                          f"{outcome.failed[run.key]}", file=sys.stderr)
             bar.update()
     except KeyboardInterrupt:
         outcome.interrupted = True
@@ -175,7 +201,7 @@ def _submit_and_wait(client, todo: Plan, folder: Path, cache: str, outcome: Outc
 
 @contextlib.contextmanager
 def _client(scheduler: str | None, workers: int | None, runs: int, cache: str,
-            outcome: Outcome):
+            outcome: Outcome, say):
     """A Dask client of the cluster at ``scheduler``, or of a local cluster sized to this
     machine; closed on the way out."""
     from distributed import Client, LocalCluster
@@ -190,10 +216,13 @@ def _client(scheduler: str | None, workers: int | None, runs: int, cache: str,
         return
     cores = available_cores()
     n = int(workers) if workers else max(1, min(cores, runs))
+    if n > cores:
+        say(f"campaign: {n} workers on {cores} cores: each has one Numba thread, and they "
+            "share the cores (passive OpenMP waits: none spins)")
     env = {**worker_environment(n, cores), "ROCKIMPACT_CACHE": cache}
     outcome.workers, outcome.threads_per_worker = n, int(env["NUMBA_NUM_THREADS"])
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=env,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         outcome.scheduler = cluster.scheduler_address
         client.register_plugin(_leave_interrupts_to_the_client())
@@ -216,3 +245,14 @@ def _leave_interrupts_to_the_client():
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     return IgnoreInterrupts()
+
+
+def _point(run: Run) -> str:
+    values = dict(run.point)
+    if run.seed is not None:
+        values["seed"] = run.seed
+    return ", ".join(f"{k} = {v}" for k, v in values.items()) or "the base scene"
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)

@@ -19,10 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.atomic import written_whole
 from ..summary import ImpactSummary
 from . import tasks
 from .spec import Campaign, run_key
 
+#: What made a run, read from its file into the table: an ensemble should not mix them.
+MADE_BY = ("git_commit", "rockimpact_version", "threads", "cpu")
 #: The outputs whose ensemble statistics are reported.
 OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z", "e_x", "rot_energy_ratio")
 #: What the outputs are called on the figures.
@@ -37,10 +40,14 @@ class Gathered:
     Attributes
     ----------
     rows : list of dict
-        One per finished run: key, model, the swept keys, seed, every summary value.
+        One per finished run: key, model, the swept keys (a BIMPAM run, which serves every
+        point of its launch, only the launch's), seed, what made it (:data:`MADE_BY`), every
+        summary value.
     ensemble : list of dict
-        One per point: its swept keys, n (packings found), and for each output its mean,
-        std and ci95 (half-width), with BIMPAM's value beside (``bimpam_<output>``).
+        One per point: its swept keys, n (packings found), ``made_by`` (the commits,
+        versions, threads and CPUs of its runs: more than one is a mixed ensemble), and for
+        each output the packings where it is defined (``<output>_n``), its mean, std and
+        ci95 (half-width), with BIMPAM's value beside (``bimpam_<output>``).
     missing : list of str
         Keys of the campaign's runs that have no file yet.
     units : dict
@@ -80,11 +87,12 @@ def gather(campaign: Campaign, folder) -> Gathered:
         if not path.exists():
             missing.append(run.key)
             continue
-        summary, summary_units = read_summary(path)
+        summary, summary_units, made = read_summary(path, MADE_BY)
         units.update(summary_units)
         row = {"key": run.key, "model": run.model}
-        row.update({a: run.point.get(a, "") for a in axes})
+        row.update({a: run.point.get(a, "") for a in axes})  # BIMPAM: the launch's only
         row["seed"] = "" if run.seed is None else run.seed
+        row.update(made)
         row.update(summary)
         rows[run.key] = row
     units.update(_axis_units(axes))
@@ -103,10 +111,13 @@ def _ensemble(campaign: Campaign, rows: dict) -> list:
         row = {a: first.point.get(a, "") for a in campaign.ensemble_axes()}
         found = [rows[r.key] for r in runs if r.model == "dem-fe" and r.key in rows]
         row["n"] = len(found)
+        row["made_by"] = "; ".join(sorted({", ".join(str(r.get(k, "")) for k in MADE_BY)
+                                           for r in found}))
         for name in OUTPUTS:
             if "dem-fe" in campaign.models:
-                _, mean, std, ci = interval([_number(r.get(name)) for r in found])
-                row.update({f"{name}_mean": mean, f"{name}_std": std, f"{name}_ci95": ci})
+                n, mean, std, ci = interval([_number(r.get(name)) for r in found])
+                row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_std": std,
+                            f"{name}_ci95": ci})
             bimpam = rows.get(run_key("bimpam", first.scene), {})
             row[f"bimpam_{name}"] = _number(bimpam.get(name))
         out.append(row)
@@ -145,21 +156,18 @@ _LAST_OF_HEAD = ("seed", "n")
 
 def _write_csv(rows: list, path: Path) -> str:
     columns = _columns(rows)
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "w", newline="") as f:
+    with written_whole(path) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, restval="")
         writer.writeheader()
         for row in rows:
             writer.writerow({k: _cell(row.get(k, "")) for k in columns})
-    tmp.replace(path)
     return str(path)
 
 
 def _write_h5(gathered: Gathered, campaign: Campaign, path: Path) -> str:
     import h5py
 
-    tmp = path.with_name(path.name + ".part")
-    with h5py.File(tmp, "w") as f:
+    with written_whole(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["campaign_file"] = campaign.source
         f.attrs["axes"] = json.dumps(list(campaign.ensemble_axes()))
         f.attrs["missing"] = json.dumps(gathered.missing)
@@ -174,7 +182,6 @@ def _write_h5(gathered: Gathered, campaign: Campaign, path: Path) -> str:
                     ds = group.create_dataset(column, data=[str(_cell(v)) for v in values],
                                               dtype=h5py.string_dtype())
                 ds.attrs["unit"] = _unit(column, gathered.units)
-    tmp.replace(path)
     return str(path)
 
 
@@ -199,6 +206,10 @@ def _cell(value):
     return value
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _number(value) -> float:
     try:
         return float(value)
@@ -217,11 +228,10 @@ def figures(gathered: Gathered, campaign: Campaign, folder: Path) -> list:
     import matplotlib.pyplot as plt
 
     axes = campaign.ensemble_axes()
-    rows = gathered.ensemble
     made = []
     for axis in axes:
-        xs = {r[axis] for r in rows if isinstance(r[axis], (int, float))}
-        if len(xs) < 2:
+        rows = [r for r in gathered.ensemble if _is_number(r[axis])]
+        if len({r[axis] for r in rows}) < 2:
             continue
         folder.mkdir(parents=True, exist_ok=True)
         fig, panels = plt.subplots(2, 3, figsize=(12, 6.5), constrained_layout=True)
@@ -234,7 +244,7 @@ def figures(gathered: Gathered, campaign: Campaign, folder: Path) -> list:
             x = np.array([r[axis] for r in group], dtype=float)
             name = ", ".join(f"{a} = {v}" for a, v in zip(others, label))
             packings = [r for r in gathered.rows if r["model"] == "dem-fe"
-                        and all(r[a] == v for a, v in zip(others, label))]
+                        and _is_number(r[axis]) and all(r[a] == v for a, v in zip(others, label))]
             for panel, out in zip(panels.flat, OUTPUTS):
                 _draw(panel, x, group, out, colour, name, campaign)
                 panel.plot([r[axis] for r in packings], [_number(r.get(out)) for r in packings],

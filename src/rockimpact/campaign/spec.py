@@ -126,11 +126,16 @@ class Campaign:
             if not isinstance(data["scene"], str):
                 raise ParameterError(f"scene must be the path of a scene file, got "
                                      f"{data['scene']!r}")
-            base.update(read_toml(Path(base_dir) / data["scene"], "scene file"))
+            scene_file = Path(base_dir) / data["scene"]
+            base.update(read_toml(scene_file, "scene file"))
+            _check_scene_keys(base, f"scene file {scene_file}: ")
         if "scale" in data:
             base["scale"] = data["scale"]
         base.update(_table(data, "set"))
         sweep = _table(data, "sweep")
+        both = sorted(set(_table(data, "set")) & set(sweep))
+        if both:
+            raise ParameterError(f"{both} given both in [set] and in [sweep]: give each key once")
         for key, values in sweep.items():
             if not isinstance(values, list) or not values:
                 raise ParameterError(f"[sweep] {key} must be a non-empty list of values, got "
@@ -169,23 +174,29 @@ class Campaign:
         """Every run, DEM-FE (point by point, packing by packing) then BIMPAM (one per
         distinct launch), each once."""
         out, seen = [], set()
+        out, seen, where = [], set(), {}
+        axes = self.ensemble_axes()
         for point in self.points:
             seeds = [None] if self.seeds is None else self.seeds
             for seed in seeds:
                 scene = self.scene(point, seed)
-                shown = {k: v for k, v in file_values(scene, point).items() if k != "seed"}
+                # every axis, from the scene where the point leaves it to the base
+                shown = file_values(scene, axes, self.base.get("scale", "paper"), point)
                 if "dem-fe" in self.models:
-                    out.append(Run(run_key("dem-fe", scene), "dem-fe", shown, scene.seed, scene))
+                    key = run_key("dem-fe", scene)
+                    if key in where:
+                        raise ParameterError(
+                            f"the campaign asks for the same run twice: point "
+                            f"{_shown(where[key]) or '(the base scene)'} and point "
+                            f"{_shown(point) or '(the base scene)'} give the same scene"
+                            + ("" if seed is None else f" (seed {seed})"))
+                    where[key] = point
+                    out.append(Run(key, "dem-fe", shown, scene.seed, scene))
                 key = run_key("bimpam", scene)
                 if "bimpam" in self.models and key not in seen:
-                    seen.add(key)
+                    seen.add(key)  # one BIMPAM run serves every point of its launch
                     launch = {k: v for k, v in shown.items() if k in BIMPAM_KEYS}
                     out.append(Run(key, "bimpam", launch, None, scene))
-        keys = [r.key for r in out]
-        if len(set(keys)) != len(keys):
-            twice = sorted({k for k in keys if keys.count(k) > 1})
-            raise ParameterError(f"the campaign asks for the same run more than once ({twice}): "
-                                 "two points or seeds give the same scene")
         return out
 
     def ensemble_axes(self) -> tuple:
@@ -203,13 +214,14 @@ def run_key(model: str, scene: ImpactScene) -> str:
     return f"{model}-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
 
 
-def file_values(scene: ImpactScene, point: dict) -> dict:
-    """The values of ``point``'s keys in ``scene``, in scene-file units (theta0 in degrees,
-    the rest SI; the scale as given)."""
+def file_values(scene: ImpactScene, keys, scale: str = "paper",
+                point: dict | None = None) -> dict:
+    """The values of ``keys`` in ``scene``, in scene-file units (theta0 in degrees, the rest
+    SI; the scale as ``point`` gives it, else ``scale``)."""
     out = {}
-    for key in point:
+    for key in keys:
         if key == "scale":
-            out[key] = point[key]
+            out[key] = (point or {}).get("scale", scale)
         elif key == "theta0":
             out[key] = float(f"{math.degrees(scene.theta0):.12g}")
         else:
@@ -241,6 +253,9 @@ def _seeds(data: dict, base: dict, seed_swept: bool):
     if "seeds" in data:
         if "packings" in data:
             raise ParameterError("give either packings or seeds, not both")
+        if "seed" in base:
+            raise ParameterError(f"seeds are given twice, seed = {base['seed']!r} in the scene "
+                                 "or [set] and seeds = [...]: give them in seeds only")
         seeds = data["seeds"]
         if (not isinstance(seeds, list) or not seeds
                 or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)):

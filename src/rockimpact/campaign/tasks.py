@@ -1,13 +1,14 @@
-"""What a campaign's workers do: pluviate one stratum into the shared cache, and run one run
-into its own file, ``DIR/runs/<key>.h5`` (written under a temporary name, then renamed, so a
-file under its final name is a finished run)."""
+"""What a campaign's workers do: prepare one stratum in the shared cache (its pluviation and
+its P-wave speed under each law that impacts it), and run one run into its own file,
+``DIR/runs/<key>.h5`` (written under a temporary name, then renamed, so a file under its
+final name is a finished run), its progress in ``DIR/logs/<key>.log``."""
 
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import time
+import warnings
 from pathlib import Path
 
 from .spec import Run
@@ -32,41 +33,61 @@ def run_path(folder, key: str) -> Path:
     return Path(folder) / "runs" / f"{key}.h5"
 
 
-def pluviate(scene, cache: str) -> str:
-    """Pluviate ``scene``'s stratum into the cache ``cache`` (and measure its P-wave speed
-    under the scene's law, cached beside it); returns its cache key."""
-    from ..scenes.impact.stages import pluviated_stratum, stratum_impedance
-
-    with cache_at(cache):
-        stratum = pluviated_stratum(scene)
-        stratum_impedance(scene, stratum)
-    return stratum.key
-
-
 def checkpoint_path(folder, key: str) -> Path:
     """Where the DEM-FE run ``key`` of the campaign in ``folder`` keeps its checkpoint."""
     return Path(folder) / "checkpoints" / f"{key}.h5"
 
 
+def log_path(folder, key: str) -> Path:
+    """The progress of the run ``key`` of the campaign in ``folder``."""
+    return Path(folder) / "logs" / f"{key}.log"
+
+
+def prepare_stratum(scenes: list, cache: str) -> str:
+    """Pluviate the stratum of ``scenes`` (they share it) into the cache ``cache`` and
+    measure its P-wave speed under each of their laws (cached beside it); returns its cache
+    key."""
+    from ..scenes.impact.stages import pluviated_stratum, stratum_impedance
+
+    with cache_at(cache):
+        stratum = pluviated_stratum(scenes[0])
+        for scene in scenes:
+            stratum_impedance(scene, stratum)
+    return stratum.key
+
+
 def run(spec: Run, folder: str, cache: str, stratum: str | None = None,
         checkpoint_every: float | None = None) -> dict:
-    """Run ``spec`` and write ``DIR/runs/<key>.h5``; ``stratum`` (the key a pluviation task
-    returned) only orders it after that task. A DEM-FE run writes its checkpoint every
-    ``checkpoint_every`` [s] of simulated time, and goes on from the one it finds (a task
-    that died). Returns {"key", "seconds", "restarted_at_step"}."""
+    """Run ``spec`` and write ``DIR/runs/<key>.h5``, its progress in ``DIR/logs/<key>.log``;
+    ``stratum`` (the key a stratum task returned) only orders it after that task. A DEM-FE
+    run writes its checkpoint every ``checkpoint_every`` [s] of simulated time, and goes on
+    from the one it finds (a task that died). Returns {"key", "seconds",
+    "restarted_at_step", "warnings"} (the warnings raised on the worker, which the client
+    prints)."""
     start = time.perf_counter()
     path = run_path(folder, spec.key)
+    log = log_path(folder, spec.key)
+    log.parent.mkdir(parents=True, exist_ok=True)
     restarted = -1
-    with cache_at(cache):
+    with warnings.catch_warnings(record=True) as caught, open(log, "a") as stream, \
+            contextlib.redirect_stderr(stream), cache_at(cache):
+        warnings.simplefilter("always")
+        print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} run {spec.key}: {spec.model}, "
+              f"{spec.point}, seed {spec.seed}", file=stream, flush=True)
         if spec.model == "dem-fe":
             restarted = _dem_fe(spec, path, checkpoint_path(folder, spec.key), checkpoint_every)
         else:
             _bimpam(spec, path)
-    return {"key": spec.key, "seconds": time.perf_counter() - start,
-            "restarted_at_step": restarted}
+        seconds = time.perf_counter() - start
+        print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} done in {seconds:.1f} s: {path.name}",
+              file=stream, flush=True)
+    return {"key": spec.key, "seconds": seconds, "restarted_at_step": restarted,
+            "warnings": [str(w.message) for w in caught]}
 
 
 def _attrs(spec: Run) -> dict:
+    import json
+
     from ..parallel import threading_report
 
     report = threading_report()
@@ -77,31 +98,39 @@ def _attrs(spec: Run) -> dict:
 
 
 def _dem_fe(spec: Run, path: Path, checkpoint: Path, every: float | None) -> int:
-    """The run, from its checkpoint if there is one; returns the step it went on from (-1:
-    from the start)."""
-    import warnings
-
-    from ..errors import ParameterError
+    """The run (its progress bars on stderr, the run's log), from its checkpoint if there
+    is one; returns the step it went on from (-1: from the start)."""
     from ..io.checkpoint import Checkpoints
     from ..scenes import impact as im
 
     checkpoints = Checkpoints(checkpoint, every) if every else None
-    result = None
-    if checkpoint.exists():
-        try:
-            result = im.resume(checkpoint, checkpoints=checkpoints)
-        except ParameterError as error:  # unreadable: set aside, run from the start
-            aside = checkpoint.with_name(checkpoint.name + ".unreadable")
-            checkpoint.replace(aside)
-            warnings.warn(f"{error}; it is set aside as {aside.name} and the run starts again",
-                          RuntimeWarning, stacklevel=2)
-    if result is None:
-        result = im.run(spec.scene, checkpoints=checkpoints)
+    state = _readable_checkpoint(checkpoint)
+    result = (im.resume(state, progress=True, checkpoints=checkpoints) if state is not None
+              else im.run(spec.scene, progress=True, checkpoints=checkpoints))
     if result.interrupted:  # an interrupted run is no result: nothing is written
-        raise KeyboardInterrupt(f"run {spec.key} was interrupted")
+        raise RuntimeError(f"run {spec.key} was interrupted; rerun the campaign to do it")
     im.write_run(path, result, im.bimpam_beside(spec.scene), attrs=_attrs(spec))
     checkpoint.unlink(missing_ok=True)  # the run is whole: its checkpoint is spent
     return int(result.report["restarted_at_step"])
+
+
+def _readable_checkpoint(checkpoint: Path):
+    """The checkpoint's (state, attrs), or None: none there, or one that cannot be read
+    (set aside under a name of its own, with a warning, and the run starts again)."""
+    from ..errors import ParameterError
+    from ..io.checkpoint import read_checkpoint
+
+    if not checkpoint.exists():
+        return None
+    try:
+        return read_checkpoint(checkpoint)
+    except ParameterError as error:
+        aside = checkpoint.with_name(f"{checkpoint.name}.{time.strftime('%Y%m%d-%H%M%S')}"
+                                     ".unreadable")
+        checkpoint.replace(aside)
+        warnings.warn(f"{error}; it is set aside as {aside.name} and the run starts again",
+                      RuntimeWarning, stacklevel=2)
+        return None
 
 
 def _bimpam(spec: Run, path: Path) -> None:

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..roles import Recorder
 from ..triggers import Every
+from .atomic import written_whole
 
 
 class _Pickler(pickle.Pickler):
@@ -72,9 +73,7 @@ def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -
     buffer = io.BytesIO()
     _Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(state)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
-    with h5py.File(tmp, "w") as f:
+    with written_whole(path) as tmp, h5py.File(tmp, "w") as f:
         report = threading_report()
         attrs = {**provenance(), "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
                  "phase": state.get("phase", ""), "time": float(sim.time), "step": int(sim.step),
@@ -85,7 +84,6 @@ def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -
         for name in ("position", "velocity", "angular_velocity"):
             f.create_dataset(f"grains/{name}", data=getattr(p, name))
         f.create_dataset("state", data=np.frombuffer(buffer.getbuffer(), dtype=np.uint8))
-    tmp.replace(path)
     return path
 
 
@@ -102,11 +100,33 @@ def read_checkpoint(path) -> tuple[dict, dict]:
             attrs = dict(f.attrs)
             blob = f["state"][()].tobytes()
         state = pickle.loads(blob)
-    except (OSError, KeyError, pickle.UnpicklingError, EOFError, AttributeError,
-            ImportError) as error:
+    except Exception as error:  # noqa: BLE001 - whatever unpickling raises, said as such
         raise ParameterError(f"checkpoint {path} cannot be read as a rockimpact checkpoint "
                              f"({type(error).__name__}: {error})") from None
+    if not isinstance(state, dict) or "sim" not in state or "phase" not in state:
+        raise ParameterError(f"checkpoint {path} holds no run's state")
     return state, attrs
+
+
+def read_checkpoint_attrs(path, given_as: str = "checkpoint") -> dict:
+    """The attributes of a checkpoint (its scene file, phase, time, ...), without its
+    state, or a ParameterError that names the file (and the option ``given_as``)."""
+    from ..errors import ParameterError
+
+    try:
+        with h5py.File(path, "r") as f:
+            if "state" not in f:
+                raise KeyError("no state")
+            return dict(f.attrs)
+    except (OSError, KeyError) as error:
+        raise ParameterError(f"{given_as} {path} is not a checkpoint written by "
+                             f"--checkpoint-every ({type(error).__name__}: {error})") from None
+
+
+def drop_checkpointers(sim) -> None:
+    """Take every checkpointer off ``sim`` (one read from a checkpoint still writes to the
+    path it came from)."""
+    sim.recorders[:] = [r for r in sim.recorders if not isinstance(r, Checkpointer)]
 
 
 class Checkpointer(Recorder):
@@ -157,7 +177,7 @@ def checkpointing(sim, checkpoints: Checkpoints | None, context: dict, scene_fil
                   seed: int = -1):
     """``sim`` writes ``checkpoints`` with ``context`` while inside (nothing if None); a
     checkpointer it already holds (it was read from a checkpoint) is dropped first."""
-    sim.recorders[:] = [r for r in sim.recorders if not isinstance(r, Checkpointer)]
+    drop_checkpointers(sim)
     if checkpoints is None:
         yield None
         return

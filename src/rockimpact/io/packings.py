@@ -21,6 +21,7 @@ import h5py
 import numpy as np
 
 from ..state import ParticleState
+from .atomic import written_whole
 
 
 def save_packing(path, packing: ParticleState, parameters: dict, report: dict, seed: int) -> Path:
@@ -28,16 +29,14 @@ def save_packing(path, packing: ParticleState, parameters: dict, report: dict, s
     from .. import __version__
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".part")
-    with h5py.File(tmp, "w") as f:
+    # a crash never leaves a half-written packing under the final name
+    with written_whole(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["parameters"] = json.dumps(parameters, sort_keys=True, default=float)
         f.attrs["report"] = json.dumps(report, sort_keys=True, default=float)
         f.attrs["seed"] = int(seed)
         f.attrs["rockimpact_version"] = __version__
         for name in ("position", "radius", "mass", "inertia", "flags", "ids"):
             f.create_dataset(name, data=getattr(packing, name), compression="gzip")
-    tmp.replace(path)  # a crash never leaves a half-written packing under the final name
     return path
 
 
@@ -109,19 +108,26 @@ def cached_packing(generator, seed: int, progress: bool = False):
     return packing, report.as_dict(), False
 
 
+def _json_path(kind: str, parameters: dict, seed: int) -> Path:
+    return cache_folder() / f"{kind}-{cache_key(parameters, seed)}.json"
+
+
+def is_cached_json(kind: str, parameters: dict, seed: int) -> bool:
+    """Whether :func:`cached_json` of these arguments would read the cache."""
+    return _json_path(kind, parameters, seed).exists()
+
+
 def cached_json(kind: str, parameters: dict, seed: int, compute) -> dict:
     """``compute()`` (a JSON-able dict), kept in the cache folder as
     ``<kind>-<cache_key(parameters, seed)>.json`` and read from there the next time (the
     stratum's density bounds and wave speed)."""
-    path = cache_folder() / f"{kind}-{cache_key(parameters, seed)}.json"
+    path = _json_path(kind, parameters, seed)
     if path.exists():
         try:
             return json.loads(path.read_text())
         except (OSError, ValueError) as error:
             _set_aside(path, error)
     data = compute()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".part")
-    tmp.write_text(json.dumps(data))
-    tmp.replace(path)
+    with written_whole(path) as tmp:  # two processes may compute it at once
+        tmp.write_text(json.dumps(data))
     return data

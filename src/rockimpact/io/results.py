@@ -105,11 +105,11 @@ def write_results(path, tables: dict, scene: dict, seed: int | None = None,
     ``scene_units``, and the text of the scene file that makes it), ``seed``, ``summary``
     (numbers, their units ``summary_units``) and further file ``attrs`` into the HDF5 file
     ``path``; returns the path. The file is written under a temporary name and renamed, so
-    that ``path`` is never a file cut short (an interrupted run leaves ``<path>.part``)."""
+    that ``path`` is never a file cut short (:func:`~rockimpact.io.atomic.written_whole`)."""
+    from .atomic import written_whole
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
-    with h5py.File(tmp, "w") as f:
+    with written_whole(path) as tmp, h5py.File(tmp, "w") as f:
         for k, v in {**provenance(), **(attrs or {})}.items():
             f.attrs[k] = v
         f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat()
@@ -126,7 +126,6 @@ def write_results(path, tables: dict, scene: dict, seed: int | None = None,
         for k, v in (summary or {}).items():
             group.attrs[k] = v
         group.attrs["units"] = json.dumps(summary_units or {}, sort_keys=True)
-    tmp.replace(path)
     return path
 
 
@@ -145,12 +144,14 @@ def read_results(path) -> dict:
     return out
 
 
-def read_summary(path) -> tuple[dict, dict]:
-    """(summary, its units) of a results file, without its tables."""
+def read_summary(path, attrs=()) -> tuple[dict, dict, dict]:
+    """(summary, its units, the file attributes named in ``attrs``) of a results file,
+    without its tables."""
     with h5py.File(path, "r") as f:
-        attrs = f["summary"].attrs
-        summary = {k: _plain(v) for k, v in attrs.items() if k != "units"}
-        return summary, json.loads(attrs.get("units", "{}"))
+        group = f["summary"].attrs
+        summary = {k: _plain(v) for k, v in group.items() if k != "units"}
+        made = {k: _plain(f.attrs[k]) for k in attrs if k in f.attrs}
+        return summary, json.loads(group.get("units", "{}")), made
 
 
 def _plain(value):

@@ -2,8 +2,8 @@
 stages (``stages``), the run and its report (``runner``), the figures (``plots``)."""
 
 from .runner import (
-    COORDINATION_Z_OVER_R, PROBES_X_OVER_R, PROBES_Z_OVER_R, ImpactRun, Launch, bimpam_beside,
-    launch, probe_centres, probe_radius, resume, run, write_run,
+    COORDINATION_Z_OVER_R, PROBES_X_OVER_R, PROBES_Z_OVER_R, ImpactRun, ImpactStart,
+    bimpam_beside, probe_centres, probe_radius, resume, run, start_impact, write_run,
 )
 from .scene import SCALES, UNITS, ImpactScene, scene_dict
 from .stages import (
@@ -12,9 +12,9 @@ from .stages import (
     stratum_impedance,
 )
 
-__all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "Launch", "PROBES_X_OVER_R",
-           "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION", "Stratum",
-           "UNITS", "bimpam_beside", "far_field", "far_field_material", "impact_operations",
-           "launch", "pluviated_stratum", "prepare", "probe_centres", "probe_radius", "resume",
-           "run", "scene_dict", "settle", "settling_operations", "stratum_from_file",
-           "stratum_impedance", "write_run"]
+__all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "ImpactStart",
+           "PROBES_X_OVER_R", "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION",
+           "Stratum", "UNITS", "bimpam_beside", "far_field", "far_field_material",
+           "impact_operations", "pluviated_stratum", "prepare", "probe_centres",
+           "probe_radius", "resume", "run", "scene_dict", "settle", "settling_operations",
+           "start_impact", "stratum_from_file", "stratum_impedance", "write_run"]

@@ -66,7 +66,7 @@ def probe_radius(scene: ImpactScene) -> float:
 
 
 @dataclass
-class Launch:
+class ImpactStart:
     """What the impact's report counts from: the simulation's state at the launch, the
     impact's recorders and its stop criterion (a checkpoint keeps it with the run)."""
 
@@ -90,10 +90,10 @@ def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     ``checkpoints`` (:class:`~rockimpact.io.checkpoint.Checkpoints`) writes the whole state
     as it goes, stage iii included; :func:`resume` goes on from it."""
     prepared = prepared or prepare(scene, progress, backend, checkpoints=checkpoints)
-    return _impact(prepared, launch(prepared), progress, checkpoints)
+    return _impact(prepared, start_impact(prepared), progress, checkpoints)
 
 
-def launch(prepared: Prepared) -> Launch:
+def start_impact(prepared: Prepared) -> ImpactStart:
     """The impact's recorders on the simulation just launched, and what its report counts
     from."""
     sim, scene = prepared.sim, prepared.scene
@@ -103,34 +103,38 @@ def launch(prepared: Prepared) -> Launch:
     probes = ProbeRecorder(probe_centres(scene, surface), probe_radius(scene),
                            Every(steps=scene.sample_every))
     sim.recorders += [block, energy, probes]
-    return Launch(block, energy, probes,
-                  until=When(rebounded) | At(seconds=sim.time + scene.max_time),
-                  e_start=sim.coupled_energy().total, position0=sim.block.position.copy(),
-                  v0=sim.block.velocity.copy(), step0=sim.step, t_start=sim.time,
-                  phases0=dict(sim.phase_seconds), rebuilds0=sim.neighbours.rebuilds)
+    return ImpactStart(block, energy, probes,
+                       until=When(rebounded) | At(seconds=sim.time + scene.max_time),
+                       e_start=sim.coupled_energy().total, position0=sim.block.position.copy(),
+                       v0=sim.block.velocity.copy(), step0=sim.step, t_start=sim.time,
+                       phases0=dict(sim.phase_seconds), rebuilds0=sim.neighbours.rebuilds)
 
 
-def resume(path, progress: bool = False, checkpoints=None) -> ImpactRun:
-    """Go on with the run whose checkpoint is ``path`` (in stage iii or in the impact) to
-    its end: the result of the uninterrupted run, bit for bit on the same machine, backend
-    and thread count. ``checkpoints`` writes further checkpoints (elsewhere, or none)."""
-    from ...io.checkpoint import read_checkpoint
+def resume(checkpoint, progress: bool = False, checkpoints=None) -> ImpactRun:
+    """Go on with the run of ``checkpoint`` (its path, or the (state, attrs) that
+    :func:`~rockimpact.io.checkpoint.read_checkpoint` read from it; in stage iii or in the
+    impact) to its end: the result of the uninterrupted run, bit for bit on the same
+    machine, backend and thread count. ``checkpoints`` writes further checkpoints."""
+    from ...io.checkpoint import drop_checkpointers, read_checkpoint
     from .stages import settle
 
-    state, attrs = read_checkpoint(path)
-    _warn_if_not_bit_for_bit(path, attrs)
+    state, attrs = (checkpoint if isinstance(checkpoint, tuple)
+                    else read_checkpoint(checkpoint))
+    _warn_if_not_bit_for_bit(attrs)
     prepared = state["prepared"]
+    drop_checkpointers(prepared.sim)
     step = prepared.sim.step
     if state["phase"] == "equilibrium":
         settle(prepared, state["until"], progress, checkpoints, resumed=True)
-        return _impact(prepared, launch(prepared), progress, checkpoints, restarted_at=step)
-    return _impact(prepared, state["launch"], progress, checkpoints, resumed=True,
+        return _impact(prepared, start_impact(prepared), progress, checkpoints,
+                       restarted_at=step)
+    return _impact(prepared, state["impact_start"], progress, checkpoints, resumed=True,
                    restarted_at=step)
 
 
-def _warn_if_not_bit_for_bit(path, attrs: dict) -> None:
-    """Say where the run that goes on from checkpoint ``path`` cannot be the uninterrupted
-    run's bit for bit: other threads, code or machine."""
+def _warn_if_not_bit_for_bit(attrs: dict) -> None:
+    """Say where the run that goes on from a checkpoint (its ``attrs``) cannot be the
+    uninterrupted run's bit for bit: other threads, code or machine."""
     import warnings
 
     from ...io.results import provenance
@@ -141,12 +145,13 @@ def _warn_if_not_bit_for_bit(path, attrs: dict) -> None:
               for k in ("threads", "git_commit", "cpu", "numba_version", "numpy_version")
               if attrs.get(k) != now[k]]
     if differ:
-        warnings.warn(f"checkpoint {path}: {'; '.join(differ)}: the run goes on, but its result "
-                      "may differ from the uninterrupted run's in the last bits (and more, "
-                      "through the packing's chaos)", RuntimeWarning, stacklevel=3)
+        warnings.warn(f"checkpoint of step {attrs.get('step')}: {'; '.join(differ)}: the run "
+                      "goes on, but its result may differ from the uninterrupted run's in the "
+                      "last bits (and more, through the packing's chaos)", RuntimeWarning,
+                      stacklevel=3)
 
 
-def _impact(prepared: Prepared, start: Launch, progress: bool, checkpoints,
+def _impact(prepared: Prepared, start: ImpactStart, progress: bool, checkpoints,
             resumed: bool = False, restarted_at: int = -1) -> ImpactRun:
     """Run the impact from where the simulation stands (``resumed``: read from a checkpoint
     written after a step, before its stop was asked) and report it (``restarted_at``: the
@@ -161,7 +166,7 @@ def _impact(prepared: Prepared, start: Launch, progress: bool, checkpoints,
         if resumed and start.until(sim):  # it stopped at the checkpoint's step
             sim.finish_recorders()
         else:
-            context = {"phase": "impact", "prepared": prepared, "launch": start}
+            context = {"phase": "impact", "prepared": prepared, "impact_start": start}
             with checkpointing(sim, checkpoints, context, scene.to_toml(), scene.seed):
                 sim.run(until=start.until, progress="impact" if progress else False)
     except KeyboardInterrupt:  # the recorders have finished: their files are closed

@@ -19,7 +19,7 @@ import numpy as np
 
 from ... import constants as paper
 from ...dem.laws import LinearCoulomb
-from ...errors import ParameterError, check_nonnegative, check_positive, check_range
+from ...errors import ParameterError, check_nonnegative, check_positive
 from ...farfield.backends import far_field_backend
 from ...farfield.mesh import check_far_field_geometry
 from ...materials import ElasticMaterial

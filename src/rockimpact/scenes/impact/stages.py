@@ -156,9 +156,25 @@ def stratum_impedance(scene: ImpactScene, stratum: Stratum, backend: str = "numb
         return {"speed": stratum_p_wave_speed(stratum.packing, scene.law, scene.dem_width,
                                               scene.dem_depth, scene.d50, backend)}
 
-    parameters = {"packing": stratum.parameters, "law": str(scene.law)}
+    parameters = wave_parameters(stratum.parameters, scene.law)
     speed = cached_json("wave", parameters, stratum.seed, measure)["speed"]
     return {"stratum_p_wave_speed": speed, "stratum_density": stratum.report["density"]}
+
+
+def wave_parameters(packing_parameters: dict, law) -> dict:
+    """What a stratum's P-wave speed depends on: its packing's parameters and the law (the
+    cache key of the measurement, with the seed)."""
+    return {"packing": packing_parameters, "law": str(law)}
+
+
+def stratum_is_ready(scene: ImpactScene) -> bool:
+    """Whether the cache holds the scene's stratum and its P-wave speed under the scene's
+    law (stage ii then costs a read)."""
+    from ...io.packings import is_cached, is_cached_json
+
+    plu = scene.pluviation()
+    return (is_cached(plu, scene.seed)
+            and is_cached_json("wave", wave_parameters(plu.parameters(), scene.law), scene.seed))
 
 
 def far_field_material(scene: ImpactScene, impedance: dict) -> ElasticMaterial:
