@@ -287,3 +287,27 @@ def test_a_run_that_fails_is_named_and_the_command_says_so(tmp_path, monkeypatch
     (key, error), = summary["failed"].items()
     assert key.startswith("dem-fe-") and "not-a-folder" in error
     assert not list((tmp_path / "out" / "runs").glob("*.h5"))
+
+
+def test_workers_use_their_share_of_the_cores_when_the_command_imported_numba_first(tmp_path):
+    """The command's own module imports Numba, and so does every worker it spawns (Python
+    re-imports the main module) before the worker's environment is set: the tasks must still
+    run with cores / workers threads."""
+    import subprocess
+    import sys
+
+    import h5py
+
+    from rockimpact.parallel import available_cores
+
+    (tmp_path / "c.toml").write_text('scale = "demo"\nmodels = ["bimpam"]\n'
+                                     '[sweep]\nheight = [4.9, 10.0]\n')
+    done = subprocess.run([sys.executable, "-m", "rockimpact.cli", "campaign",
+                           str(tmp_path / "c.toml"), "--out", str(tmp_path / "out"), "--quiet",
+                           "--workers", "2"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    files = sorted((tmp_path / "out" / "runs").glob("*.h5"))
+    assert len(files) == 2
+    for path in files:
+        with h5py.File(path, "r") as f:
+            assert f.attrs["threads"] == max(1, available_cores() // 2)

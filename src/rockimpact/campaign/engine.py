@@ -163,13 +163,14 @@ def _submit_and_wait(client, todo: Plan, every: float | None, folder: Path, cach
     from distributed import as_completed
     from tqdm import tqdm
 
-    strata = {key: client.submit(tasks.prepare_stratum, scenes, cache, key=f"stratum-{key}",
-                                 retries=1, priority=10, pure=False)
+    threads = outcome.threads_per_worker or None  # ours; another cluster's are its own
+    strata = {key: client.submit(tasks.prepare_stratum, scenes, cache, threads,
+                                 key=f"stratum-{key}", retries=1, priority=10, pure=False)
               for key, scenes in todo.strata.items()}
     futures = {}
     for run in todo.todo:
         stratum = strata.get(_stratum_key(run.scene)) if run.model == "dem-fe" else None
-        futures[client.submit(tasks.run, run, str(folder), cache, stratum, every,
+        futures[client.submit(tasks.run, run, str(folder), cache, stratum, every, threads,
                               key=run.key, retries=1, pure=False)] = run
     bar = tqdm(total=len(futures) + len(todo.done), initial=len(todo.done), unit="run",
                desc="campaign", disable=not progress)

@@ -43,13 +43,14 @@ def log_path(folder, key: str) -> Path:
     return Path(folder) / "logs" / f"{key}.log"
 
 
-def prepare_stratum(scenes: list, cache: str) -> str:
+def prepare_stratum(scenes: list, cache: str, threads: int | None = None) -> str:
     """Pluviate the stratum of ``scenes`` (they share it) into the cache ``cache`` and
-    measure its P-wave speed under each of their laws (cached beside it); returns its cache
-    key."""
+    measure its P-wave speed under each of their laws (cached beside it), with at most
+    ``threads`` threads; returns its cache key."""
+    from ..parallel import at_most
     from ..scenes.impact.stages import pluviated_stratum, stratum_impedance
 
-    with cache_at(cache):
+    with cache_at(cache), at_most(threads) if threads else contextlib.nullcontext():
         stratum = pluviated_stratum(scenes[0])
         for scene in scenes:
             stratum_impedance(scene, stratum)
@@ -57,20 +58,25 @@ def prepare_stratum(scenes: list, cache: str) -> str:
 
 
 def run(spec: Run, folder: str, cache: str, stratum: str | None = None,
-        checkpoint_every: float | None = None) -> dict:
+        checkpoint_every: float | None = None, threads: int | None = None) -> dict:
     """Run ``spec`` and write ``DIR/runs/<key>.h5``, its progress in ``DIR/logs/<key>.log``;
     ``stratum`` (the key a stratum task returned) only orders it after that task. A DEM-FE
     run writes its checkpoint every ``checkpoint_every`` [s] of simulated time, and goes on
-    from the one it finds (a task that died). Returns {"key", "seconds",
-    "restarted_at_step", "warnings"} (the warnings raised on the worker, which the client
-    prints)."""
+    from the one it finds (a task that died). Its kernels use at most ``threads`` threads
+    (Numba's count is set per calling thread, and a worker whose process imported Numba
+    before its environment was set has a pool of all the cores). Returns {"key",
+    "seconds", "restarted_at_step", "warnings"} (the warnings raised on the worker, which
+    the client prints)."""
+    from ..parallel import at_most
+
     start = time.perf_counter()
     path = run_path(folder, spec.key)
     log = log_path(folder, spec.key)
     log.parent.mkdir(parents=True, exist_ok=True)
     restarted = -1
+    limit = at_most(threads) if threads else contextlib.nullcontext()
     with warnings.catch_warnings(record=True) as caught, open(log, "a") as stream, \
-            contextlib.redirect_stderr(stream), cache_at(cache):
+            contextlib.redirect_stderr(stream), cache_at(cache), limit:
         warnings.simplefilter("always")
         print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} run {spec.key}: {spec.model}, "
               f"{spec.point}, seed {spec.seed}", file=stream, flush=True)
