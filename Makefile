@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 export NUMBA_THREADING_LAYER_PRIORITY ?= omp tbb workqueue
 
-.PHONY: demo test validate docs bench clean
+.PHONY: demo test validate docs bench paper clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,16 @@ bench: $(STAMP)
 	$(PY) benchmarks/dem_stability.py --json
 	$(PY) benchmarks/bimpam.py --json
 	$(PY) benchmarks/strata.py --json
+
+# the paper's campaigns (examples/paper/*.toml) at demo scale, and the tables the docs draw
+# (examples/paper/results/<name>/: ensemble.csv, histories.csv); about 10 min here
+paper: $(STAMP)
+	for f in examples/paper/*.toml; do \
+	  n=$$(basename $$f .toml); \
+	  $(VENV)/bin/rockimpact campaign $$f --out results/paper/$$n --quiet || exit 1; \
+	  mkdir -p examples/paper/results/$$n; \
+	  cp results/paper/$$n/ensemble.csv results/paper/$$n/histories.csv examples/paper/results/$$n/; \
+	done
 
 clean:
 	rm -rf $(VENV) docs/_build docs/auto_examples results

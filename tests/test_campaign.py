@@ -6,6 +6,7 @@ its tables from the files alone."""
 import csv
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -90,8 +91,6 @@ def test_a_campaign_file_reads_its_scene_relative_to_itself(tmp_path):
 
 
 def test_the_example_campaign_files_are_valid():
-    from pathlib import Path
-
     files = sorted((Path(__file__).parents[1] / "examples").glob("campaign*.toml"))
     assert files
     for path in files:
@@ -311,3 +310,58 @@ def test_workers_use_their_share_of_the_cores_when_the_command_imported_numba_fi
     for path in files:
         with h5py.File(path, "r") as f:
             assert f.attrs["threads"] == max(1, available_cores() // 2)
+
+
+def test_the_histories_follow_each_run_and_average_the_packings(small_campaign):
+    """A run's history peaks where its summary says (the same samples), and a point's mean
+    history is the packings' mean at every instant they share."""
+    from rockimpact.campaign import histories
+    from rockimpact.campaign.histories import block_histories
+    from rockimpact.io.results import read_results
+
+    c, folder, _ = small_campaign
+    out = folder / "out"
+    rows = histories(c, out)
+    for runs in c.ensembles():
+        files = [read_results(out / "runs" / f"{r.key}.h5") for r in runs]
+        curves = [block_histories(f["block"], dem=True) for f in files]
+        for f, (t, h) in zip(files, curves):
+            assert h["a_z_g"].max() == pytest.approx(f["summary"]["a_z_peak_g"], rel=1e-12)
+            assert h["u_z"].max() == pytest.approx(f["summary"]["u_z_max"], rel=1e-3)
+            assert t[0] == pytest.approx(f["summary"]["dt"], rel=1e-9)
+        point = [r for r in rows if r["height"] == runs[0].point["height"]]
+        shared = min(t[-1] for t, _ in curves)
+        for row in point[1: len(point) // 2]:
+            if row["t"] > shared:
+                break
+            values = [np.interp(row["t"], t, h["u_z"]) for t, h in curves]
+            assert row["u_z_n"] == 2
+            assert row["u_z_mean"] == pytest.approx(np.mean(values), rel=1e-12, abs=1e-15)
+        assert point[0]["t"] == 0.0 and np.isfinite(point[0]["bimpam_v_z"])
+        assert point[0]["bimpam_v_z"] < 0  # BIMPAM's block starts moving down
+
+
+@pytest.mark.parametrize("path", sorted(
+    (Path(__file__).parents[1] / "examples" / "paper").glob("*.toml")), ids=lambda p: p.stem)
+def test_each_paper_campaign_file_runs_at_smoke_size(path, tmp_path, stratum_cache):
+    """The file's first point and packing on the 1 m stratum (its own keys kept; 5 ms of
+    stage iii, 10 ms of impact), DEM-FE and BIMPAM, in this process: the file cannot
+    rot."""
+    import tomllib
+
+    from rockimpact.campaign import tasks
+
+    data = tomllib.loads(path.read_text())
+    small = {**tomllib.loads(SMALL_SCENE), "equilibrium_time": 0.005, "max_time": 0.01}
+    data.pop("scale", None)
+    data["set"] = {**{k: v for k, v in small.items() if k not in data.get("sweep", {})},
+                   **data.get("set", {})}
+    data.pop("packings", None)
+    data["seeds"] = data.get("seeds", [1])[:1]
+    data["point"] = [{k: values[0] for k, values in data.pop("sweep", {}).items()}]
+    c = Campaign.from_dict(data)
+    assert len(c.runs()) == 2
+    for run in c.runs():
+        tasks.run(run, str(tmp_path), str(stratum_cache))
+    gathered, paths = report(c, tmp_path)
+    assert len(gathered.rows) == 2 and gathered.ensemble[0]["a_z_peak_g_mean"] > 1

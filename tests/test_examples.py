@@ -104,3 +104,17 @@ def _custom_far_field(m):
     assert m.result.report["energy"]["radiated"] > 0
     assert abs(m.result.summary.energy_error) < 0.02
     assert m.result.summary.a_z_peak_g > 1.0
+
+
+@check("plot_06_paper_campaigns")
+def _paper_campaigns(m):
+    """Drawn from the stored tables: the peak deceleration and the penetration grow with
+    the fall height (the paper's Fig. 6), and with the inclination a_z,peak falls while
+    a_x,peak stands above the vertical impact's (its Sect. 6); every point holds all its
+    packings."""
+    assert np.all(np.diff(m.a) > 0) and np.all(np.diff(m.u) > 0)
+    assert m.heights[0]["n"] == 3 and m.n_reference == 5
+    a_z = m.column(m.inclined, "a_z_peak_g_mean")
+    a_x = m.column(m.inclined, "a_x_peak_g_mean")
+    assert np.all(np.diff(a_z) < 0) and np.all(a_x[1:] > 2 * a_x[0])
+    assert 1e6 < m.plate_modulus < 1e8  # a plate-load modulus of a soil [Pa]

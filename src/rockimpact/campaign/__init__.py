@@ -13,8 +13,10 @@ The file's format: :mod:`rockimpact.campaign.spec`; the engine:
 """
 
 from .engine import Outcome, Plan, execute, plan
-from .gather import OUTPUTS, Gathered, gather, interval, report
+from .gather import OUTPUTS, Gathered, gather, report
+from .histories import histories
 from .spec import MODELS, Campaign, Run, run_key
+from .statistics import interval
 
 __all__ = ["Campaign", "Gathered", "MODELS", "OUTPUTS", "Outcome", "Plan", "Run", "execute",
-           "gather", "interval", "plan", "report", "run_key"]
+           "gather", "histories", "interval", "plan", "report", "run_key"]

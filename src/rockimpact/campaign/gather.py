@@ -4,9 +4,8 @@ its packings (``DIR/ensemble.csv``, and in ``campaign.h5``) and the figures of t
 (``DIR/figures/``). Nothing is computed but from the files on disk, so ``--report`` rebuilds
 all of it.
 
-Ensemble statistics of an output x over the n packings of a point: the mean, the sample
-standard deviation s (n - 1 in the denominator) and the half-width of the 95 % confidence
-interval of the mean, t_{0.975, n-1} s / sqrt(n) (Student's t; undefined for n = 1).
+Ensemble statistics: :func:`rockimpact.campaign.statistics.interval`; the time histories:
+:mod:`rockimpact.campaign.histories`.
 """
 
 from __future__ import annotations
@@ -22,15 +21,19 @@ import numpy as np
 from ..io.atomic import written_whole
 from ..summary import ImpactSummary
 from . import tasks
+from .histories import histories
 from .spec import Campaign, run_key
+from .statistics import interval
 
 #: What made a run, read from its file into the table: an ensemble should not mix them.
 MADE_BY = ("git_commit", "rockimpact_version", "threads", "cpu")
 #: The outputs whose ensemble statistics are reported.
-OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z", "e_x", "rot_energy_ratio")
+OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z", "e_x", "rot_energy_ratio",
+           "a_x_peak_g")
 #: What the outputs are called on the figures.
 LABELS = {"a_z_peak_g": "a_z,peak [g]", "u_z_max": "u_z,max [m]", "t_az_peak": "t(a_z,peak) [s]",
-          "e_z": "e_z [-]", "e_x": "e_x [-]", "rot_energy_ratio": "E_rot,max / E_in [-]"}
+          "e_z": "e_z [-]", "e_x": "e_x [-]", "rot_energy_ratio": "E_rot,max / E_in [-]",
+          "a_x_peak_g": "a_x,peak [g]"}
 
 
 @dataclass
@@ -60,22 +63,6 @@ class Gathered:
     units: dict
 
 
-def interval(values) -> tuple[int, float, float, float]:
-    """(n, mean, std, ci95) of the finite ``values``: the sample standard deviation and the
-    half-width of the 95 % Student-t interval of the mean (NaN where n is too small)."""
-    from scipy.stats import t
-
-    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
-    n = x.size
-    if n == 0:
-        return 0, math.nan, math.nan, math.nan
-    mean = float(np.mean(x))
-    if n == 1:
-        return 1, mean, math.nan, math.nan
-    std = float(np.std(x, ddof=1))
-    return n, mean, std, float(t.ppf(0.975, n - 1) * std / math.sqrt(n))
-
-
 def gather(campaign: Campaign, folder) -> Gathered:
     """Read every finished run of ``campaign`` in ``folder``."""
     from ..io.results import read_summary
@@ -101,12 +88,8 @@ def gather(campaign: Campaign, folder) -> Gathered:
 
 def _ensemble(campaign: Campaign, rows: dict) -> list:
     """One row per point: the statistics of its DEM-FE packings, BIMPAM's values beside."""
-    points = {}
-    for run in campaign.runs():
-        if run.model == "dem-fe" or "dem-fe" not in campaign.models:
-            points.setdefault(json.dumps(run.point, sort_keys=True), []).append(run)
     out = []
-    for runs in points.values():
+    for runs in campaign.ensembles():
         first = runs[0]
         row = {a: first.point.get(a, "") for a in campaign.ensemble_axes()}
         found = [rows[r.key] for r in runs if r.model == "dem-fe" and r.key in rows]
@@ -125,10 +108,13 @@ def _ensemble(campaign: Campaign, rows: dict) -> list:
 
 
 def write(gathered: Gathered, campaign: Campaign, folder) -> dict:
-    """campaign.csv, ensemble.csv, campaign.h5 and the figures; returns their paths."""
+    """campaign.csv, ensemble.csv, histories.csv (six significant digits), campaign.h5 and
+    the figures; returns their paths."""
     folder = Path(folder)
     paths = {"table": _write_csv(gathered.rows, folder / "campaign.csv"),
-             "ensemble": _write_csv(gathered.ensemble, folder / "ensemble.csv")}
+             "ensemble": _write_csv(gathered.ensemble, folder / "ensemble.csv"),
+             "histories": _write_csv(histories(campaign, folder), folder / "histories.csv",
+                                     digits=6)}
     paths["h5"] = _write_h5(gathered, campaign, folder / "campaign.h5")
     paths["figures"] = [str(p) for p in figures(gathered, campaign, folder / "figures")]
     return paths
@@ -154,13 +140,13 @@ def _columns(rows: list) -> list:
 _LAST_OF_HEAD = ("seed", "n")
 
 
-def _write_csv(rows: list, path: Path) -> str:
+def _write_csv(rows: list, path: Path, digits: int | None = None) -> str:
     columns = _columns(rows)
     with written_whole(path) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, restval="")
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: _cell(row.get(k, "")) for k in columns})
+            writer.writerow({k: _cell(row.get(k, ""), digits) for k in columns})
     return str(path)
 
 
@@ -198,9 +184,9 @@ def _axis_units(axes) -> dict:
     return {a: "deg" if a == "theta0" else UNITS.get(a, "") for a in axes}
 
 
-def _cell(value):
+def _cell(value, digits: int | None = None):
     if isinstance(value, float):
-        return repr(value)
+        return repr(value) if digits is None else f"{value:.{digits}g}"
     if isinstance(value, (bool, np.bool_)):
         return int(value)
     return value
@@ -234,7 +220,11 @@ def figures(gathered: Gathered, campaign: Campaign, folder: Path) -> list:
         if len({r[axis] for r in rows}) < 2:
             continue
         folder.mkdir(parents=True, exist_ok=True)
-        fig, panels = plt.subplots(2, 3, figsize=(12, 6.5), constrained_layout=True)
+        columns = math.ceil(len(OUTPUTS) / 2)
+        fig, panels = plt.subplots(2, columns, figsize=(4 * columns, 6.5),
+                                   constrained_layout=True)
+        for spare in panels.flat[len(OUTPUTS):]:
+            spare.set_visible(False)
         others = [a for a in axes if a != axis]
         series = {}
         for r in rows:

@@ -199,6 +199,15 @@ class Campaign:
                     out.append(Run(key, "bimpam", launch, None, scene))
         return out
 
+    def ensembles(self) -> list[list[Run]]:
+        """The runs of each point, point by point: its DEM-FE runs over the packings (its
+        BIMPAM run where the campaign runs BIMPAM only)."""
+        points = {}
+        for run in self.runs():
+            if run.model == "dem-fe" or "dem-fe" not in self.models:
+                points.setdefault(json.dumps(run.point, sort_keys=True), []).append(run)
+        return list(points.values())
+
     def ensemble_axes(self) -> tuple:
         """The keys that tell one point from another (the axes but the seed)."""
         return tuple(a for a in self.axes if a != "seed")

@@ -159,3 +159,9 @@ def _plain(value):
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+def read_table(path, name: str) -> dict:
+    """{column: array} of the table ``name`` of a results file."""
+    with h5py.File(path, "r") as f:
+        return {c: f[name][c][()] for c in f[name]}

@@ -1,0 +1,175 @@
+"""
+The paper's DEM-FE campaigns, with packing bands
+================================================
+
+The source paper's figures of its coupled campaign, redrawn from the tables that
+``make paper`` stores in ``examples/paper/results/`` (it runs the campaign files of
+``examples/paper/`` and copies their ``ensemble.csv`` and ``histories.csv``): every DEM-FE
+curve or point is the mean over the packings with its 95 % band, BIMPAM dashed beside it.
+Nothing is computed here. The campaigns run at demo scale (a 2 m x 2 m x 1.5 m stratum in a
+1 m far field, about 12,750 grains; the paper's 4 m cube needs 26 min a packing here), so
+the numbers are the demo's, not the paper's (docs page *paper*).
+"""
+
+import csv
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from rockimpact import constants
+from rockimpact.macro.sweep import labiouse_modulus, labiouse_peak_force
+
+try:
+    HERE = Path(__file__).resolve().parent
+except NameError:  # sphinx-gallery runs the file's code without __file__
+    HERE = Path.cwd()
+RESULTS = HERE / "paper" / "results"
+MASS, RADIUS = constants.BLOCK_MASS, constants.BLOCK_RADIUS
+
+
+def table(name: str, kind: str) -> list[dict]:
+    """The stored table ``kind`` ("ensemble" or "histories") of campaign ``name``, numbers as
+    floats."""
+    with open(RESULTS / name / f"{kind}.csv") as f:
+        return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def _number(text):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def column(rows, name):
+    return np.array([r[name] for r in rows], dtype=float)
+
+
+def band(ax, rows, name, scale, colour, label):
+    """A history's mean with its 95 % band while every packing's impact lasts (a mean of
+    fewer would jump where one ends), and BIMPAM's dashed."""
+    t = column(rows, "t") * 1e3
+    n = column(rows, f"{name}_n")
+    every = n == n.max()
+    mean, half = column(rows, f"{name}_mean") * scale, column(rows, f"{name}_ci95") * scale
+    ax.plot(t[every], mean[every], color=colour, label=label)
+    ax.fill_between(t[every], (mean - half)[every], (mean + half)[every], color=colour,
+                    alpha=0.2, linewidth=0)
+    ax.plot(t, column(rows, f"bimpam_{name}") * scale, color=colour, ls="--", lw=1)
+
+
+def by(rows, key):
+    """The rows of each value of ``key``, in order."""
+    values = sorted({r[key] for r in rows})
+    return [(v, [r for r in rows if r[key] == v]) for v in values]
+
+
+HISTORIES = (("a_z_g", 1.0, "$a_z$ [g]"), ("v_z", 1.0, "$v_z$ [m/s]"), ("u_z", 1e3, "$u_z$ [mm]"))
+COLOURS = ("k", "C0", "C3", "C2", "C1", "C4")
+
+
+def history_figure(groups, title, histories=HISTORIES):
+    """One panel per history, a band per (label, rows) of ``groups``."""
+    fig, axes = plt.subplots(1, len(histories), figsize=(4 * len(histories), 3.6),
+                             constrained_layout=True)
+    for (label, rows), colour in zip(groups, COLOURS):
+        for ax, (name, scale, axis_label) in zip(axes, histories):
+            band(ax, rows, name, scale, colour, label)
+            ax.set_xlabel("t [ms]")
+            ax.set_ylabel(axis_label)
+            ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+# %%
+# Fig. 3: the reference test
+# --------------------------
+# H = 4.9 m, theta0 = 0, five packings.
+reference = table("fig03_reference", "histories")
+n_reference = int(max(column(reference, "u_z_n")))
+history_figure([(f"DEM-FE, {n_reference} packings", reference)],
+               "Fig. 3: the reference test, demo scale (BIMPAM dashed)")
+
+# %%
+# Fig. 5: the interparticle friction
+# ----------------------------------
+friction = table("fig05_friction", "histories")
+history_figure([(f"mu = {mu:g}", rows) for mu, rows in by(friction, "friction")],
+               "Fig. 5: friction mu (BIMPAM dashed, the same for every mu)")
+
+# %%
+# Fig. 6: the fall height
+# -----------------------
+# The Labiouse et al. (1994) correlation takes the plate-load modulus that fits the
+# DEM-FE mean at 4.9 m; the Hertz-family ratios a(H)/a(4.9) = (H/4.9)^0.6 and
+# u ~ H^0.4 start from the same mean.
+heights = table("fig06_heights", "ensemble")
+H = column(heights, "height")
+a, a_ci = column(heights, "a_z_peak_g_mean"), column(heights, "a_z_peak_g_ci95")
+u, u_ci = column(heights, "u_z_max_mean") * 1e3, column(heights, "u_z_max_ci95") * 1e3
+G = constants.GRAVITY
+plate_modulus = labiouse_modulus(MASS * G * a[0], H[0], MASS, RADIUS)
+smooth = np.linspace(H.min(), H.max(), 100)
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+ax = axes[0]
+ax.errorbar(H, a, yerr=a_ci, fmt="o-", color="C3", capsize=3, label="DEM-FE (95 %)")
+ax.plot(H, column(heights, "bimpam_a_z_peak_g"), "s--", color="C0", label="BIMPAM")
+ax.plot(smooth, labiouse_peak_force(smooth, MASS, RADIUS, plate_modulus) / (MASS * G), "k-",
+        lw=1, label=f"Labiouse, $M_E$ = {plate_modulus / 1e6:.1f} MPa")
+ax.plot(smooth, a[0] * (smooth / H[0]) ** 0.6, "k:", lw=1, label="$(H/4.9)^{0.6}$")
+ax.set_ylabel("$a_{z,peak}$ [g]")
+ax = axes[1]
+ax.errorbar(H, u, yerr=u_ci, fmt="o-", color="C3", capsize=3, label="DEM-FE (95 %)")
+ax.plot(H, column(heights, "bimpam_u_z_max") * 1e3, "s--", color="C0", label="BIMPAM")
+ax.plot(smooth, u[0] * (smooth / H[0]) ** 0.4, "k:", lw=1, label="$(H/4.9)^{0.4}$")
+ax.set_ylabel("$u_{z,max}$ [mm]")
+for ax in axes:
+    ax.set_xlabel("H [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+fig.suptitle(f"Fig. 6: the fall height ({int(heights[0]['n'])} packings a height)")
+height_ratio = a / a[0], (H / H[0]) ** 0.6  # printed in the docs' table
+penetration_ratio = u / u[0], (H / H[0]) ** 0.4
+
+# %%
+# Figs. 10-13: the inclined campaign
+# ----------------------------------
+# V0 = 9.8 m/s at theta0 = 0, 20, 40 and 60 deg: the histories of a_z and a_x, and the peaks
+# (over the vertical impact's a_z,peak, as the paper's Fig. 12), the restitution
+# coefficients and the rotational energy against theta0.
+inclined_h = table("fig10_inclined", "histories")
+history_figure([(f"theta0 = {theta:g} deg", rows) for theta, rows in by(inclined_h, "theta0")],
+               "Figs. 10-11: histories of the inclined impacts (BIMPAM dashed)",
+               (("a_z_g", 1.0, "$a_z$ [g]"), ("a_x_g", 1.0, "$a_x$ [g]"),
+                ("u_z", 1e3, "$u_z$ [mm]"), ("u_x", 1e3, "$u_x$ [mm]")))
+
+inclined = table("fig10_inclined", "ensemble")
+theta = column(inclined, "theta0")
+vertical = {"dem": inclined[0]["a_z_peak_g_mean"], "bimpam": inclined[0]["bimpam_a_z_peak_g"]}
+fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+panels = ((axes[0], (("a_z_peak_g", "C3", "$a_{z,peak}/a_{z,0}$"),
+                     ("a_x_peak_g", "C0", "$a_{x,peak}/a_{z,0}$")), True),
+          (axes[1], (("e_z", "C3", "$e_z$"), ("e_x", "C0", "$e_x$")), False),
+          (axes[2], (("rot_energy_ratio", "C2", "$E_{rot,max}/E_{in}$"),), False))
+for ax, series, normalised in panels:
+    for name, colour, label in series:
+        dem = 1.0 / vertical["dem"] if normalised else 1.0  # each model over its own a_z,0
+        mac = 1.0 / vertical["bimpam"] if normalised else 1.0
+        ax.errorbar(theta, column(inclined, f"{name}_mean") * dem,
+                    yerr=column(inclined, f"{name}_ci95") * dem, fmt="o-", color=colour,
+                    capsize=3, label=f"{label} DEM-FE")
+        ax.plot(theta, column(inclined, f"bimpam_{name}") * mac, "s--", color=colour,
+                label=f"{label} BIMPAM")
+    ax.set_xlabel("theta0 [deg]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+fig.suptitle("Figs. 12-13: peaks, restitution and rotation against theta0")
+
+# %%
+# Fig. 14: the uniformity coefficient
+# -----------------------------------
+cu_h = table("fig14_cu", "histories")
+history_figure([(f"Cu = {cu:g}", rows) for cu, rows in by(cu_h, "cu")],
+               "Fig. 14: the uniformity coefficient Cu (BIMPAM dashed, the same for every Cu)")

@@ -1,0 +1,77 @@
+"""The block's time histories of a campaign's points: for each point, a_z, v_z, u_z, a_x,
+v_x and u_x on a common time grid, their mean over the packings with the 95 % interval
+(:func:`rockimpact.campaign.statistics.interval`, instant by instant, over the packings whose
+impact lasts that long) and BIMPAM's beside (``DIR/histories.csv``).
+
+Times count from the launch (the block touching the surface); displacements from the
+block's centre at the launch (u_z positive into the soil); accelerations are the soil's
+action over the mass, in g. A DEM-FE block table starts one step after the launch, so its
+launch state is taken one step back along its first velocity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import constants
+from . import tasks
+from .spec import Campaign, run_key
+from .statistics import interval
+
+#: Grid step of the histories [s].
+STEP = 2.5e-4
+#: The histories and their units.
+UNITS = {"a_z_g": "g", "v_z": "m/s", "u_z": "m", "a_x_g": "g", "v_x": "m/s", "u_x": "m"}
+
+
+def block_histories(table: dict, dem: bool) -> tuple[np.ndarray, dict]:
+    """(t [s] from the launch, {name: values}) of a block table (columns as
+    :data:`rockimpact.tables.BLOCK_COLUMNS`); ``dem``: a DEM-FE table (it starts one step
+    after the launch), else BIMPAM's (it starts at it)."""
+    t, z, x = table["t"], table["z"], table["x"]
+    if dem:
+        dt = t[1] - t[0] if len(t) > 1 else 0.0
+        t = t - t[0] + dt
+        z0, x0 = z[0] - dt * table["vz"][0], x[0] - dt * table["vx"][0]
+    else:
+        t, z0, x0 = t - t[0], z[0], x[0]
+    g = constants.GRAVITY
+    return t, {"a_z_g": table["az"] / g, "v_z": table["vz"], "u_z": z0 - z,
+               "a_x_g": table["ax"] / g, "v_x": table["vx"], "u_x": x - x0}
+
+
+def histories(campaign: Campaign, folder, step: float = STEP) -> list[dict]:
+    """One row per point and instant: the point's swept keys, t [s], and for each history
+    its packings (``<name>_n``), mean and 95 % half-width, and BIMPAM's value."""
+    from ..io.results import read_table
+
+    rows = []
+    for runs in campaign.ensembles():
+        first = runs[0]
+        curves = [block_histories(read_table(tasks.run_path(folder, r.key), "block"), True)
+                  for r in runs if r.model == "dem-fe" and tasks.run_path(folder, r.key).exists()]
+        bimpam_path = tasks.run_path(folder, run_key("bimpam", first.scene))
+        bimpam = (block_histories(read_table(bimpam_path, "block"), False)
+                  if "bimpam" in campaign.models and bimpam_path.exists() else None)
+        ends = [c[0][-1] for c in curves] + ([bimpam[0][-1]] if bimpam else [])
+        if not ends:
+            continue
+        grid = np.arange(0.0, max(ends) + 0.5 * step, step)
+        on_grid = {name: [_resampled(grid, t, v[name]) for t, v in curves] for name in UNITS}
+        for k, instant in enumerate(grid):
+            row = {a: first.point.get(a, "") for a in campaign.ensemble_axes()}
+            row["t"] = float(instant)
+            for name in UNITS:
+                n, mean, _, half = interval([c[k] for c in on_grid[name]])
+                row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_ci95": half})
+                row[f"bimpam_{name}"] = (float(_resampled(grid, bimpam[0], bimpam[1][name])[k])
+                                         if bimpam else math.nan)
+            rows.append(row)
+    return rows
+
+
+def _resampled(grid, t, values) -> np.ndarray:
+    """``values`` at the instants ``grid``, linear between samples, NaN after the last."""
+    return np.interp(grid, t, values, right=math.nan)
