@@ -36,7 +36,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/strata.py --json
 
 # the paper's campaigns (examples/paper/*.toml) at demo scale, and the tables the docs draw
-# (examples/paper/results/<name>/: ensemble.csv, histories.csv); about 10 min here
+# (examples/paper/results/<name>/: ensemble.csv, histories.csv); about 20 min here, the
+# strata of the demo scale cached (Cu = 1.25 and 2 pluviate six of their own)
 paper: $(STAMP)
 	for f in examples/paper/*.toml; do \
 	  n=$$(basename $$f .toml); \
