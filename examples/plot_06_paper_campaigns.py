@@ -97,20 +97,21 @@ history_figure([(f"DEM-FE, {n_reference} packings", reference)],
 # ----------------------------------
 friction = table("fig05_friction", "histories")
 history_figure([(f"mu = {mu:g}", rows) for mu, rows in by(friction, "friction")],
-               "Fig. 5: friction mu (BIMPAM dashed, the same for every mu)")
+               "Fig. 5: friction mu, demo scale (BIMPAM dashed, the same for every mu)")
 
 # %%
 # Fig. 6: the fall height
 # -----------------------
-# The Labiouse et al. (1994) correlation takes the plate-load modulus that fits the
-# DEM-FE mean at 4.9 m; the Hertz-family ratios a(H)/a(4.9) = (H/4.9)^0.6 and
-# u ~ H^0.4 start from the same mean.
+# The Labiouse et al. (1994) correlation, itself a (m g H)^0.6 law, takes the plate-load
+# modulus that fits the reference test (Fig. 3's five packings); the Hertz-family ratios
+# a(H)/a(4.9) = (H/4.9)^0.6 and u ~ H^0.4 start from this campaign's own 4.9 m means.
 heights = table("fig06_heights", "ensemble")
 H = column(heights, "height")
 a, a_ci = column(heights, "a_z_peak_g_mean"), column(heights, "a_z_peak_g_ci95")
 u, u_ci = column(heights, "u_z_max_mean") * 1e3, column(heights, "u_z_max_ci95") * 1e3
 G = constants.GRAVITY
-plate_modulus = labiouse_modulus(MASS * G * a[0], H[0], MASS, RADIUS)
+reference_peak = table("fig03_reference", "ensemble")[0]["a_z_peak_g_mean"]
+plate_modulus = labiouse_modulus(MASS * G * reference_peak, 4.9, MASS, RADIUS)
 smooth = np.linspace(H.min(), H.max(), 100)
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
 ax = axes[0]
@@ -129,7 +130,8 @@ for ax in axes:
     ax.set_xlabel("H [m]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-fig.suptitle(f"Fig. 6: the fall height ({int(heights[0]['n'])} packings a height)")
+fig.suptitle(f"Fig. 6: the fall height, demo scale ({int(heights[0]['n'])} packings a "
+             "height)")
 height_ratio = a / a[0], (H / H[0]) ** 0.6  # printed in the docs' table
 penetration_ratio = u / u[0], (H / H[0]) ** 0.4
 
@@ -141,13 +143,14 @@ penetration_ratio = u / u[0], (H / H[0]) ** 0.4
 # coefficients and the rotational energy against theta0.
 inclined_h = table("fig10_inclined", "histories")
 history_figure([(f"theta0 = {theta:g} deg", rows) for theta, rows in by(inclined_h, "theta0")],
-               "Figs. 10-11: histories of the inclined impacts (BIMPAM dashed)",
+               "Figs. 10-11: histories of the inclined impacts, demo scale (BIMPAM dashed)",
                (("a_z_g", 1.0, "$a_z$ [g]"), ("a_x_g", 1.0, "$a_x$ [g]"),
                 ("u_z", 1e3, "$u_z$ [mm]"), ("u_x", 1e3, "$u_x$ [mm]")))
 
 inclined = table("fig10_inclined", "ensemble")
 theta = column(inclined, "theta0")
-vertical = {"dem": inclined[0]["a_z_peak_g_mean"], "bimpam": inclined[0]["bimpam_a_z_peak_g"]}
+upright = next(r for r in inclined if r["theta0"] == 0)
+vertical = {"dem": upright["a_z_peak_g_mean"], "bimpam": upright["bimpam_a_z_peak_g"]}
 fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
 panels = ((axes[0], (("a_z_peak_g", "C3", "$a_{z,peak}/a_{z,0}$"),
                      ("a_x_peak_g", "C0", "$a_{x,peak}/a_{z,0}$")), True),
@@ -165,11 +168,12 @@ for ax, series, normalised in panels:
     ax.set_xlabel("theta0 [deg]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-fig.suptitle("Figs. 12-13: peaks, restitution and rotation against theta0")
+fig.suptitle("Figs. 12-13: peaks, restitution and rotation against theta0, demo scale")
 
 # %%
 # Fig. 14: the uniformity coefficient
 # -----------------------------------
 cu_h = table("fig14_cu", "histories")
 history_figure([(f"Cu = {cu:g}", rows) for cu, rows in by(cu_h, "cu")],
-               "Fig. 14: the uniformity coefficient Cu (BIMPAM dashed, the same for every Cu)")
+               "Fig. 14: the uniformity coefficient Cu, demo scale (BIMPAM dashed, the same "
+               "for every Cu)")

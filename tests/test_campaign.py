@@ -91,10 +91,11 @@ def test_a_campaign_file_reads_its_scene_relative_to_itself(tmp_path):
 
 
 def test_the_example_campaign_files_are_valid():
-    files = sorted((Path(__file__).parents[1] / "examples").glob("campaign*.toml"))
-    assert files
-    for path in files:
-        assert Campaign.from_toml(path).runs()
+    examples = Path(__file__).parents[1] / "examples"
+    runs = {path.stem: len(Campaign.from_toml(path).runs())
+            for path in [*examples.glob("campaign*.toml"), *examples.glob("paper/*.toml")]}
+    assert runs == {"campaign_demo": 12, "fig03_reference": 6, "fig05_friction": 10,
+                    "fig06_heights": 24, "fig10_inclined": 16, "fig14_cu": 10}
 
 
 def test_the_interval_is_students_and_covers_the_mean_95_percent_of_the_time():
@@ -315,7 +316,7 @@ def test_workers_use_their_share_of_the_cores_when_the_command_imported_numba_fi
 def test_the_histories_follow_each_run_and_average_the_packings(small_campaign):
     """A run's history peaks where its summary says (the same samples), and a point's mean
     history is the packings' mean at every instant they share."""
-    from rockimpact.campaign import histories
+    from rockimpact.campaign import histories, run_key
     from rockimpact.campaign.histories import block_histories
     from rockimpact.io.results import read_results
 
@@ -337,14 +338,17 @@ def test_the_histories_follow_each_run_and_average_the_packings(small_campaign):
             values = [np.interp(row["t"], t, h["u_z"]) for t, h in curves]
             assert row["u_z_n"] == 2
             assert row["u_z_mean"] == pytest.approx(np.mean(values), rel=1e-12, abs=1e-15)
-        assert point[0]["t"] == 0.0 and np.isfinite(point[0]["bimpam_v_z"])
+        assert point[0]["t"] == 0.0 and point[0]["u_z_n"] == 0  # before the first step
         assert point[0]["bimpam_v_z"] < 0  # BIMPAM's block starts moving down
+        bimpam = read_results(out / "runs" / f"{run_key('bimpam', runs[0].scene)}.h5")
+        u_beside = np.nanmax([r["bimpam_u_z"] for r in point])
+        assert u_beside == pytest.approx(bimpam["summary"]["u_z_max"], rel=2e-3)
 
 
 @pytest.mark.parametrize("path", sorted(
     (Path(__file__).parents[1] / "examples" / "paper").glob("*.toml")), ids=lambda p: p.stem)
 def test_each_paper_campaign_file_runs_at_smoke_size(path, tmp_path, stratum_cache):
-    """The file's first point and packing on the 1 m stratum (its own keys kept; 5 ms of
+    """The file's last point that fits and its first packing on the 1 m stratum (its own keys kept; 5 ms of
     stage iii, 10 ms of impact), DEM-FE and BIMPAM, in this process: the file cannot
     rot."""
     import tomllib
@@ -358,10 +362,21 @@ def test_each_paper_campaign_file_runs_at_smoke_size(path, tmp_path, stratum_cac
                    **data.get("set", {})}
     data.pop("packings", None)
     data["seeds"] = data.get("seeds", [1])[:1]
-    data["point"] = [{k: values[0] for k, values in data.pop("sweep", {}).items()}]
-    c = Campaign.from_dict(data)
+    # the last point the 1 m stratum holds (the largest inclination, height, friction; not
+    # Cu = 2, whose grains need a deeper box)
+    sweep = data.pop("sweep", {})
+    for k in reversed(range(max([len(v) for v in sweep.values()], default=1))):
+        data["point"] = [{key: values[k] for key, values in sweep.items()}]
+        try:
+            c = Campaign.from_dict(data)
+            break
+        except ParameterError:
+            continue
     assert len(c.runs()) == 2
     for run in c.runs():
         tasks.run(run, str(tmp_path), str(stratum_cache))
     gathered, paths = report(c, tmp_path)
     assert len(gathered.rows) == 2 and gathered.ensemble[0]["a_z_peak_g_mean"] > 1
+    with open(paths["histories"]) as f:
+        rows = list(csv.DictReader(f))
+    assert rows and float(rows[-1]["t"]) > 0.005 and "bimpam_u_x" in rows[0]

@@ -60,18 +60,22 @@ def histories(campaign: Campaign, folder, step: float = STEP) -> list[dict]:
             continue
         grid = np.arange(0.0, max(ends) + 0.5 * step, step)
         on_grid = {name: [_resampled(grid, t, v[name]) for t, v in curves] for name in UNITS}
+        beside = {name: (_resampled(grid, bimpam[0], bimpam[1][name]) if bimpam
+                         else np.full(grid.size, math.nan)) for name in UNITS}
         for k, instant in enumerate(grid):
             row = {a: first.point.get(a, "") for a in campaign.ensemble_axes()}
             row["t"] = float(instant)
             for name in UNITS:
                 n, mean, _, half = interval([c[k] for c in on_grid[name]])
-                row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_ci95": half})
-                row[f"bimpam_{name}"] = (float(_resampled(grid, bimpam[0], bimpam[1][name])[k])
-                                         if bimpam else math.nan)
+                row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_ci95": half,
+                            f"bimpam_{name}": float(beside[name][k])})
             rows.append(row)
     return rows
 
 
 def _resampled(grid, t, values) -> np.ndarray:
-    """``values`` at the instants ``grid``, linear between samples, NaN after the last."""
-    return np.interp(grid, t, values, right=math.nan)
+    """``values`` at the instants ``grid``, linear between samples, NaN outside them (a
+    DEM-FE table starts one step after the launch: its t = 0 is not sampled). A point
+    sample every 0.25 ms of a signal sampled every step: a rough history's peak is missed
+    by up to its roughness (the summary's peaks are the tables')."""
+    return np.interp(grid, t, values, left=math.nan, right=math.nan)
