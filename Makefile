@@ -36,15 +36,16 @@ bench: $(STAMP)
 	$(PY) benchmarks/strata.py --json
 
 # the paper's campaigns (examples/paper/*.toml) at demo scale, and the tables the docs draw
-# (examples/paper/results/<name>/: campaign.csv, ensemble.csv, histories.csv); about 20 min
-# here, the strata of the demo scale cached (Cu = 1.25 and 2 pluviate six of their own)
+# (examples/paper/results/<name>/: campaign.csv, ensemble.csv, histories.csv, probes.csv);
+# about 20 min here, the strata of the demo scale cached (Cu = 1.25 and 2 pluviate six of their own)
 paper: $(STAMP)
 	for f in examples/paper/*.toml; do \
 	  n=$$(basename $$f .toml); \
 	  $(VENV)/bin/rockimpact campaign $$f --out results/paper/$$n --quiet || exit 1; \
 	  mkdir -p examples/paper/results/$$n; \
 	  cp results/paper/$$n/campaign.csv results/paper/$$n/ensemble.csv \
-	     results/paper/$$n/histories.csv examples/paper/results/$$n/; \
+	     results/paper/$$n/histories.csv results/paper/$$n/probes.csv \
+	     examples/paper/results/$$n/; \
 	done
 
 clean:

@@ -136,6 +136,67 @@ height_ratio = a / a[0], (H / H[0]) ** 0.6  # printed in the docs' table
 penetration_ratio = u / u[0], (H / H[0]) ** 0.4
 
 # %%
+# Fig. 8: stresses under and beside the block
+# --------------------------------------------
+# The reference test's measurement spheres at z/R = -1.33 that fit in the demo box
+# (x/R = 0 and 1.11; the paper's also 2.22 and 3.33): sigma_z (compression positive here)
+# and k = sigma_x/sigma_z against Rankine's active and passive coefficients at
+# phi' = 35 deg, which the paper draws beside them.
+spheres = table("fig03_reference", "probes")
+K_ACTIVE = (1 - np.sin(np.radians(35))) / (1 + np.sin(np.radians(35)))
+K_PASSIVE = 1.0 / K_ACTIVE
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
+for k, (x_over_r, colour) in enumerate(((0.0, "C3"), (1.11, "C0"))):
+    every = column(spheres, f"sigma_z_{k}_n") == max(column(spheres, f"sigma_z_{k}_n"))
+    t = column(spheres, "t")[every] * 1e3
+    for ax, name, scale in ((axes[0], f"sigma_z_{k}", -1e-3), (axes[1], f"k_{k}", 1.0)):
+        mean = column(spheres, f"{name}_mean")[every] * scale
+        half = np.abs(column(spheres, f"{name}_ci95")[every] * scale)
+        ax.plot(t, mean, "o-", ms=3, color=colour, label=f"x/R = {x_over_r:g}")
+        ax.fill_between(t, mean - half, mean + half, color=colour, alpha=0.2, linewidth=0)
+axes[1].axhline(K_ACTIVE, color="k", ls=":", lw=1, label="$k_a$ (35 deg)")
+axes[1].axhline(K_PASSIVE, color="k", ls="--", lw=1, label="$k_p$ (35 deg)")
+axes[1].set_yscale("log")
+axes[0].set_ylabel(r"$\sigma_z$ [kPa]")
+axes[1].set_ylabel(r"$k = \sigma_x/\sigma_z$")
+for ax in axes:
+    ax.set_xlabel("t [ms]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+fig.suptitle("Fig. 8: the spheres at z/R = -1.33, reference test, demo scale")
+under_k_min = float(np.nanmin(column(spheres, "k_0_mean")))
+beside_k_max = float(np.nanmax(column(spheres, "k_1_mean")))
+
+# %%
+# Fig. 9: penetration and coordination for the heights
+# -----------------------------------------------------
+# u_z(t) for each fall height, and the coordination number in the sphere at z/R = -1.78
+# under the impact point (the last sphere).
+heights_h = table("fig06_heights", "histories")
+heights_p = table("fig06_heights", "probes")
+last = max(int(c.split("_")[1]) for c in heights_p[0] if c.startswith("coordination_")
+           and c.endswith("_mean"))
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
+coordination_min = {}
+for (height, rows), (_, probes), colour in zip(by(heights_h, "height"), by(heights_p, "height"),
+                                                COLOURS):
+    band(axes[0], rows, "u_z", 1e3, colour, f"H = {height:g} m")
+    n = column(probes, f"coordination_{last}_n")
+    every = n == n.max()
+    t, z = column(probes, "t")[every] * 1e3, column(probes, f"coordination_{last}_mean")[every]
+    half = column(probes, f"coordination_{last}_ci95")[every]
+    axes[1].plot(t, z, "o-", ms=3, color=colour, label=f"H = {height:g} m")
+    axes[1].fill_between(t, z - half, z + half, color=colour, alpha=0.2, linewidth=0)
+    coordination_min[height] = float(np.nanmin(z))
+axes[0].set_ylabel("$u_z$ [mm]")
+axes[1].set_ylabel("coordination Z at z/R = -1.78")
+for ax in axes:
+    ax.set_xlabel("t [ms]")
+    ax.grid(alpha=0.3)
+axes[1].legend(fontsize=8)
+fig.suptitle("Fig. 9: u_z(t) and the coordination under the block, demo scale (BIMPAM dashed)")
+
+# %%
 # Figs. 10-13: the inclined campaign
 # ----------------------------------
 # V0 = 9.8 m/s at theta0 = 0, 20, 40 and 60 deg: the histories of a_z and a_x, and the peaks

@@ -118,3 +118,7 @@ def _paper_campaigns(m):
     a_x = m.column(m.inclined, "a_x_peak_g_mean")
     assert np.all(np.diff(a_z) < 0) and np.all(a_x[1:] > 2 * a_x[0])
     assert 1e6 < m.plate_modulus < 1e8  # a plate-load modulus of a soil [Pa]
+    # under the block the stress path turns towards the active state, beside it towards
+    # the passive one (the paper's Fig. 8); the coordination under the block falls
+    assert m.under_k_min < 0.5 < 1.5 < m.beside_k_max
+    assert max(m.coordination_min.values()) < 4.0

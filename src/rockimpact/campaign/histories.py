@@ -1,7 +1,8 @@
-"""The block's time histories of a campaign's points: for each point, a_z, v_z, u_z, a_x,
-v_x and u_x on a common time grid, their mean over the packings with the 95 % interval
+"""The time histories of a campaign's points: for each point, the block's a_z, v_z, u_z,
+a_x, v_x and u_x on a common time grid, their mean over the packings with the 95 % interval
 (:func:`rockimpact.campaign.statistics.interval`, instant by instant, over the packings whose
-impact lasts that long) and BIMPAM's beside (``DIR/histories.csv``).
+impact lasts that long) and BIMPAM's beside (``DIR/histories.csv``); and the measurement
+spheres' sigma_z, k = sigma_x/sigma_z and coordination the same way (``DIR/probes.csv``).
 
 Times count from the launch (the block touching the surface); displacements from the
 block's centre at the launch (u_z positive into the soil); accelerations are the soil's
@@ -42,6 +43,22 @@ def block_histories(table: dict, dem: bool) -> tuple[np.ndarray, dict]:
                "a_x_g": table["ax"] / g, "v_x": table["vx"], "u_x": x - x0}
 
 
+#: Grid step of the measurement spheres' histories [s] (they sample every 20 steps).
+PROBE_STEP = 1e-3
+#: The spheres' quantities gathered, and their units (``<name>_<sphere>`` in the tables).
+PROBE_UNITS = {"sigma_z": "Pa", "k": "-", "coordination": "-"}
+
+
+def probe_histories(block: dict, probes: dict) -> tuple[np.ndarray, dict]:
+    """(t [s] from the launch, {``<name>_<sphere>``: values}) of a DEM-FE run's probe table
+    (:class:`~rockimpact.measure.recorders.ProbeRecorder`), timed from the launch its block
+    table gives."""
+    dt = block["t"][1] - block["t"][0] if len(block["t"]) > 1 else 0.0
+    launch = block["t"][0] - dt
+    names = [c for c in probes if c.rpartition("_")[0] in PROBE_UNITS]
+    return probes["t"] - launch, {c: probes[c] for c in names}
+
+
 def histories(campaign: Campaign, folder, step: float = STEP) -> list[dict]:
     """One row per point and instant: the point's swept keys, t [s], and for each history
     its packings (``<name>_n``), mean and 95 % half-width, and BIMPAM's value."""
@@ -50,8 +67,8 @@ def histories(campaign: Campaign, folder, step: float = STEP) -> list[dict]:
     rows = []
     for runs in campaign.ensembles():
         first = runs[0]
-        curves = [block_histories(read_table(tasks.run_path(folder, r.key), "block"), True)
-                  for r in runs if r.model == "dem-fe" and tasks.run_path(folder, r.key).exists()]
+        curves = [block_histories(read_table(path, "block"), True)
+                  for path in _dem_fe(folder, runs)]
         bimpam_path = tasks.run_path(folder, run_key("bimpam", first.scene))
         bimpam = (block_histories(read_table(bimpam_path, "block"), False)
                   if "bimpam" in campaign.models and bimpam_path.exists() else None)
@@ -71,6 +88,39 @@ def histories(campaign: Campaign, folder, step: float = STEP) -> list[dict]:
                             f"bimpam_{name}": float(beside[name][k])})
             rows.append(row)
     return rows
+
+
+def probe_table(campaign: Campaign, folder, step: float = PROBE_STEP) -> list[dict]:
+    """One row per point and instant: the point's swept keys, t [s], and for each sphere's
+    quantity (``sigma_z_0``, ``k_0``, ``coordination_0``, ...; the spheres of
+    :func:`rockimpact.scenes.impact.probe_centres`, the coordination sphere last) its
+    packings, mean and 95 % half-width."""
+    from ..io.results import read_table
+
+    rows = []
+    for runs in campaign.ensembles():
+        curves = [probe_histories(read_table(path, "block"), read_table(path, "probes"))
+                  for path in _dem_fe(folder, runs)]
+        curves = [c for c in curves if len(c[0])]
+        if not curves:
+            continue
+        grid = np.arange(0.0, max(t[-1] for t, _ in curves) + 0.5 * step, step)
+        names = list(curves[0][1])
+        on_grid = {name: [_resampled(grid, t, v[name]) for t, v in curves] for name in names}
+        for k, instant in enumerate(grid):
+            row = {a: runs[0].point.get(a, "") for a in campaign.ensemble_axes()}
+            row["t"] = float(instant)
+            for name in names:
+                n, mean, _, half = interval([c[k] for c in on_grid[name]])
+                row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_ci95": half})
+            rows.append(row)
+    return rows
+
+
+def _dem_fe(folder, runs) -> list:
+    """The files of the finished DEM-FE runs among ``runs``."""
+    paths = [tasks.run_path(folder, r.key) for r in runs if r.model == "dem-fe"]
+    return [p for p in paths if p.exists()]
 
 
 def _resampled(grid, t, values) -> np.ndarray:
