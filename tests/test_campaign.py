@@ -380,3 +380,24 @@ def test_each_paper_campaign_file_runs_at_smoke_size(path, tmp_path, stratum_cac
     with open(paths["histories"]) as f:
         rows = list(csv.DictReader(f))
     assert rows and float(rows[-1]["t"]) > 0.005 and "bimpam_u_x" in rows[0]
+
+
+def test_the_spheres_histories_average_the_packings(small_campaign):
+    """probes.csv: each sphere's quantity is the packings' mean at every instant they share,
+    timed from the launch."""
+    from rockimpact.campaign.histories import probe_histories, probe_table
+    from rockimpact.io.results import read_results
+
+    c, folder, _ = small_campaign
+    out = folder / "out"
+    rows = probe_table(c, out)
+    for runs in c.ensembles():
+        files = [read_results(out / "runs" / f"{r.key}.h5") for r in runs]
+        curves = [probe_histories(f["block"], f["probes"]) for f in files]
+        assert all(0 < t[0] < 2e-3 for t, _ in curves)  # the first sample, 20 steps in
+        point = [r for r in rows if r["height"] == runs[0].point["height"]]
+        shared = [r for r in point if r["coordination_0_n"] == len(curves)]
+        assert shared
+        for row in shared:
+            values = [np.interp(row["t"], t, h["coordination_0"]) for t, h in curves]
+            assert row["coordination_0_mean"] == pytest.approx(np.mean(values), rel=1e-12)
