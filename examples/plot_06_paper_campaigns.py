@@ -104,7 +104,9 @@ history_figure([(f"mu = {mu:g}", rows) for mu, rows in by(friction, "friction")]
 # -----------------------
 # The Labiouse et al. (1994) correlation, itself a (m g H)^0.6 law, takes the plate-load
 # modulus that fits the reference test (Fig. 3's five packings); the Hertz-family ratios
-# a(H)/a(4.9) = (H/4.9)^0.6 and u ~ H^0.4 start from this campaign's own 4.9 m means.
+# a(H)/a(4.9) = (H/4.9)^0.6 and u ~ H^0.4 start from this campaign's own 4.9 m means. Both
+# readings of the paper's stiffness: its K_n/D50 = 90 MPa, and 190 MPa, which carries its
+# measured wave speed (250-300 m/s).
 heights = table("fig06_heights", "ensemble")
 H = column(heights, "height")
 a, a_ci = column(heights, "a_z_peak_g_mean"), column(heights, "a_z_peak_g_ci95")
@@ -115,14 +117,23 @@ plate_modulus = labiouse_modulus(MASS * G * reference_peak, 4.9, MASS, RADIUS)
 smooth = np.linspace(H.min(), H.max(), 100)
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
 ax = axes[0]
-ax.errorbar(H, a, yerr=a_ci, fmt="o-", color="C3", capsize=3, label="DEM-FE (95 %)")
+ax.errorbar(H, a, yerr=a_ci, fmt="o-", color="C3", capsize=3,
+            label="DEM-FE, 90 MPa (95 %)")
+stiff = table("fig06_heights_stiff", "ensemble")  # K_n/D50 = 190 MPa: about 275 m/s
+H_stiff, a_stiff = column(stiff, "height"), column(stiff, "a_z_peak_g_mean")
+u_stiff = column(stiff, "u_z_max_mean") * 1e3
+ax.errorbar(H_stiff, a_stiff, yerr=column(stiff, "a_z_peak_g_ci95"), fmt="^-", color="C1",
+            capsize=3, label="DEM-FE, $K_n/D_{50}$ = 190 MPa")
 ax.plot(H, column(heights, "bimpam_a_z_peak_g"), "s--", color="C0", label="BIMPAM")
 ax.plot(smooth, labiouse_peak_force(smooth, MASS, RADIUS, plate_modulus) / (MASS * G), "k-",
         lw=1, label=f"Labiouse, $M_E$ = {plate_modulus / 1e6:.1f} MPa")
 ax.plot(smooth, a[0] * (smooth / H[0]) ** 0.6, "k:", lw=1, label="$(H/4.9)^{0.6}$")
 ax.set_ylabel("$a_{z,peak}$ [g]")
 ax = axes[1]
-ax.errorbar(H, u, yerr=u_ci, fmt="o-", color="C3", capsize=3, label="DEM-FE (95 %)")
+ax.errorbar(H, u, yerr=u_ci, fmt="o-", color="C3", capsize=3,
+            label="DEM-FE, 90 MPa (95 %)")
+ax.errorbar(H_stiff, u_stiff, yerr=column(stiff, "u_z_max_ci95") * 1e3, fmt="^-", color="C1",
+            capsize=3, label="DEM-FE, $K_n/D_{50}$ = 190 MPa")
 ax.plot(H, column(heights, "bimpam_u_z_max") * 1e3, "s--", color="C0", label="BIMPAM")
 ax.plot(smooth, u[0] * (smooth / H[0]) ** 0.4, "k:", lw=1, label="$(H/4.9)^{0.4}$")
 ax.set_ylabel("$u_{z,max}$ [mm]")

@@ -113,6 +113,8 @@ def _paper_campaigns(m):
     a_x,peak stands above the vertical impact's (its Sect. 6); every point holds all its
     packings."""
     assert np.all(np.diff(m.a) > 0) and np.all(np.diff(m.u) > 0)
+    # the stiffer reading decelerates harder and penetrates less at every height
+    assert np.all(m.a_stiff > m.a) and np.all(m.u_stiff < m.u)
     assert m.heights[0]["n"] == 3 and m.n_reference == 5
     a_z = m.column(m.inclined, "a_z_peak_g_mean")
     a_x = m.column(m.inclined, "a_x_peak_g_mean")
