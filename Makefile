@@ -37,7 +37,8 @@ bench: $(STAMP)
 
 # the paper's campaigns (examples/paper/*.toml) at demo scale, and the tables the docs draw
 # (examples/paper/results/<name>/: campaign.csv, ensemble.csv, histories.csv, probes.csv);
-# about 20 min here, the strata of the demo scale cached (Cu = 1.25 and 2 pluviate six of their own)
+# about 25 min here, the strata of the demo scale cached (Cu = 1.25 and 2, and the stiffer
+# law, pluviate nine of their own)
 paper: $(STAMP)
 	for f in examples/paper/*.toml; do \
 	  n=$$(basename $$f .toml); \

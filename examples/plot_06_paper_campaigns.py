@@ -70,9 +70,11 @@ COLOURS = ("k", "C0", "C3", "C2", "C1", "C4")
 
 
 def history_figure(groups, title, histories=HISTORIES):
-    """One panel per history, a band per (label, rows) of ``groups``."""
-    fig, axes = plt.subplots(1, len(histories), figsize=(4 * len(histories), 3.6),
-                             constrained_layout=True)
+    """One panel per history (rows of three), a band per (label, rows) of ``groups``."""
+    rows_of_panels = -(-len(histories) // 3)
+    fig, axes = plt.subplots(rows_of_panels, 3, figsize=(12, 3.6 * rows_of_panels),
+                             constrained_layout=True, squeeze=False)
+    axes = axes.ravel()
     for (label, rows), colour in zip(groups, COLOURS):
         for ax, (name, scale, axis_label) in zip(axes, histories):
             band(ax, rows, name, scale, colour, label)
@@ -216,8 +218,9 @@ fig.suptitle("Fig. 9: u_z(t) and the coordination under the block, demo scale (B
 inclined_h = table("fig10_inclined", "histories")
 history_figure([(f"theta0 = {theta:g} deg", rows) for theta, rows in by(inclined_h, "theta0")],
                "Figs. 10-11: histories of the inclined impacts, demo scale (BIMPAM dashed)",
-               (("a_z_g", 1.0, "$a_z$ [g]"), ("a_x_g", 1.0, "$a_x$ [g]"),
-                ("u_z", 1e3, "$u_z$ [mm]"), ("u_x", 1e3, "$u_x$ [mm]")))
+               (("a_z_g", 1.0, "$a_z$ [g]"), ("v_z", 1.0, "$v_z$ [m/s]"),
+                ("u_z", 1e3, "$u_z$ [mm]"), ("a_x_g", 1.0, "$a_x$ [g]"),
+                ("v_x", 1.0, "$v_x$ [m/s]"), ("u_x", 1e3, "$u_x$ [mm]")))
 
 inclined = table("fig10_inclined", "ensemble")
 theta = column(inclined, "theta0")
