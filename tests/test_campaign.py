@@ -96,7 +96,7 @@ def test_the_example_campaign_files_are_valid():
             for path in [*examples.glob("campaign*.toml"), *examples.glob("paper/*.toml")]}
     assert runs == {"campaign_demo": 12, "fig03_reference": 6, "fig05_friction": 10,
                     "fig06_heights": 24, "fig06_heights_stiff": 24, "fig10_inclined": 16,
-                    "fig14_cu": 10}
+                    "fig10_inclined_stiff": 16, "fig14_cu": 10}
 
 
 def test_the_interval_is_students_and_covers_the_mean_95_percent_of_the_time():
