@@ -43,10 +43,14 @@ def available_cores() -> int:
 
 
 @contextlib.contextmanager
-def at_most(threads: int):
-    """Run the Numba parallel regions inside with at most ``threads`` threads."""
+def at_most(threads: int | None):
+    """Run the Numba parallel regions inside with at most ``threads`` threads (None: as
+    many as before)."""
     import numba
 
+    if threads is None:
+        yield
+        return
     before = numba.get_num_threads()
     numba.set_num_threads(max(1, min(int(threads), before)))
     try:

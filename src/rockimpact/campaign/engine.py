@@ -69,10 +69,9 @@ class Plan:
     strata: dict  # cache key -> the scenes of its runs, one per law
 
     def describe(self, campaign: Campaign) -> str:
-        runs = campaign.runs()
         points = len(campaign.points)
         packings = "seed swept" if campaign.seeds is None else f"{len(campaign.seeds)} packing(s)"
-        text = (f"campaign: {len(runs)} runs ({points} point(s), {packings}, models "
+        text = (f"campaign: {len(self.done) + len(self.todo)} runs ({points} point(s), {packings}, models "
                 f"{', '.join(campaign.models)}); {len(self.done)} done, {len(self.todo)} to run")
         if self.strata:
             grains, seconds = zip(*(s[0].pluviation().estimate(s[0].seed)

@@ -33,8 +33,8 @@ def block_histories(table: dict, dem: bool) -> tuple[np.ndarray, dict]:
     after the launch), else BIMPAM's (it starts at it)."""
     t, z, x = table["t"], table["z"], table["x"]
     if dem:
-        dt = t[1] - t[0] if len(t) > 1 else 0.0
-        t = t - t[0] + dt
+        launch = launch_time(table)
+        dt, t = t[0] - launch, t - launch
         z0, x0 = z[0] - dt * table["vz"][0], x[0] - dt * table["vx"][0]
     else:
         t, z0, x0 = t - t[0], z[0], x[0]
@@ -53,10 +53,14 @@ def probe_histories(block: dict, probes: dict) -> tuple[np.ndarray, dict]:
     """(t [s] from the launch, {``<name>_<sphere>``: values}) of a DEM-FE run's probe table
     (:class:`~rockimpact.measure.recorders.ProbeRecorder`), timed from the launch its block
     table gives."""
-    dt = block["t"][1] - block["t"][0] if len(block["t"]) > 1 else 0.0
-    launch = block["t"][0] - dt
     names = [c for c in probes if c.rpartition("_")[0] in PROBE_UNITS]
-    return probes["t"] - launch, {c: probes[c] for c in names}
+    return probes["t"] - launch_time(block), {c: probes[c] for c in names}
+
+
+def launch_time(block: dict) -> float:
+    """When a DEM-FE run's block was launched [s]: one step before its table's first row."""
+    t = block["t"]
+    return t[0] - (t[1] - t[0] if len(t) > 1 else 0.0)
 
 
 def histories(campaign: Campaign, folder, step: float = STEP) -> list[dict]:

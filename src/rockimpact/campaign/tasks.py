@@ -50,7 +50,7 @@ def prepare_stratum(scenes: list, cache: str, threads: int | None = None) -> str
     from ..parallel import at_most
     from ..scenes.impact.stages import pluviated_stratum, stratum_impedance
 
-    with cache_at(cache), at_most(threads) if threads else contextlib.nullcontext():
+    with cache_at(cache), at_most(threads):
         stratum = pluviated_stratum(scenes[0])
         for scene in scenes:
             stratum_impedance(scene, stratum)
@@ -74,9 +74,8 @@ def run(spec: Run, folder: str, cache: str, stratum: str | None = None,
     log = log_path(folder, spec.key)
     log.parent.mkdir(parents=True, exist_ok=True)
     restarted = -1
-    limit = at_most(threads) if threads else contextlib.nullcontext()
     with warnings.catch_warnings(record=True) as caught, open(log, "a") as stream, \
-            contextlib.redirect_stderr(stream), cache_at(cache), limit:
+            contextlib.redirect_stderr(stream), cache_at(cache), at_most(threads):
         warnings.simplefilter("always")
         print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} run {spec.key}: {spec.model}, "
               f"{spec.point}, seed {spec.seed}", file=stream, flush=True)

@@ -28,7 +28,6 @@ direct static solve for settlements (:meth:`ElasticFE.solve_static`).
 
 from __future__ import annotations
 
-import contextlib
 
 import numpy as np
 import scipy.sparse as sp
@@ -258,7 +257,7 @@ class ElasticFE(FarField):
         op = self.operator
         # a few hundred elements cost less than waking a second thread
         small = len(op.dofs) < SERIAL_BELOW
-        with parallel.at_most(1) if small else contextlib.nullcontext():
+        with parallel.at_most(1 if small else None):
             self.kernels.internal_force(u, op.dofs, op.group, self._matrices_t,
                                         self._t_offsets, self._t_slots, self._fe, out)
 
