@@ -69,6 +69,8 @@ class Plan:
     strata: dict  # cache key -> the scenes of its runs, one per law
 
     def describe(self, campaign: Campaign) -> str:
+        """What the campaign will do, in a line: its runs, those done, the strata to
+        pluviate first and roughly how long the largest takes."""
         points = len(campaign.points)
         packings = "seed swept" if campaign.seeds is None else f"{len(campaign.seeds)} packing(s)"
         text = (f"campaign: {len(self.done) + len(self.todo)} runs ({points} point(s), {packings}, models "
