@@ -40,10 +40,11 @@ KN, KT_RATIO, MU, COHESION = range(4)
 
 
 @numba.njit(inline="always", **DEM_OPTIONS)
-def cohesive_force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz, r_eff, m_eff, P, dt):
+def cohesive_force(delta, nx, ny, nz, vx, vy, vz, un, sx, sy, sz, r_eff, m_eff, P, dt):
     kn = P[KN]
-    return spring_dashpot_slider(kn * delta - P[COHESION], P[KT_RATIO] * kn, 0.0, 0.0, P[MU],
-                                 nx, ny, nz, vx, vy, vz, sx, sy, sz, dt)
+    return spring_dashpot_slider(kn * delta - P[COHESION], delta, un, P[KT_RATIO] * kn,
+                                 0.0, 0.0, 0.0, P[MU], nx, ny, nz, vx, vy, vz, sx, sy, sz, dt,
+                                 False)
 
 
 @numba.njit(inline="always", **DEM_OPTIONS)
@@ -55,11 +56,12 @@ def cohesive_energy(delta, sx, sy, sz, r_eff, P):
         sx * sx + sy * sy + sz * sz)
 
 
-def cohesive_force_reference(delta, n, v, s, r_eff, m_eff, P, dt):
+def cohesive_force_reference(delta, n, v, un, s, r_eff, m_eff, P, dt):
     kn = np.full_like(delta, P[KN])
     zero = np.zeros_like(delta)
-    return spring_dashpot_slider_reference(kn * delta - P[COHESION], P[KT_RATIO] * kn, zero,
-                                           zero, P[MU], n, v, s, dt)
+    return spring_dashpot_slider_reference(kn * delta - P[COHESION], delta, un,
+                                           P[KT_RATIO] * kn, zero, 0.0, zero, P[MU], n, v, s,
+                                           dt, False)
 
 
 def cohesive_energy_reference(delta, s, r_eff, P):
@@ -96,6 +98,9 @@ class CohesiveLinear(ContactLaw):
         return False
 
     def needs_effective_mass(self) -> bool:
+        return False
+
+    def has_dashpots(self) -> bool:  # no end-of-step velocities to predict
         return False
 
 

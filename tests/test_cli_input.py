@@ -61,14 +61,14 @@ def test_the_version_is_printed(capsys):
 def test_an_impact_that_must_pluviate_says_so_and_how_long_before_it_starts(tmp_path,
                                                                              monkeypatch, capsys):
     """Without a cached stratum the paper scale says, before any work, that it rains about
-    150,000 grains for roughly half an hour; a cached stratum says nothing."""
+    150,000 grains for roughly 40 minutes; a cached stratum says nothing."""
     from rockimpact import cli
     from rockimpact.scenes import impact as im
 
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
     cli._announce_pluviation(im.ImpactScene())
     err = capsys.readouterr().err
-    assert "pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly 28 min" in err
+    assert "pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly 39 min" in err
     monkeypatch.setattr("rockimpact.io.packings.is_cached", lambda *a: True)
     cli._announce_pluviation(im.ImpactScene())
     assert capsys.readouterr().err == ""
@@ -83,7 +83,7 @@ def test_a_second_stratum_dr_call_reads_its_search_from_the_cache(tmp_path, monk
     import rockimpact.generate.density as density
 
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
-    args = ["stratum", "--size", "0.5", "0.5", "0.5", "--dr", "1", "--json"]
+    args = ["stratum", "--size", "0.5", "0.5", "0.5", "--dr", "0.5", "--json"]
     assert main(args) == 0
     first = json.loads(capsys.readouterr().out)
     monkeypatch.setattr(density, "find_friction", lambda *a, **k: pytest.fail("searched again"))

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from rockimpact import (At, HertzMindlin, LinearCoulomb, ParticleState, Plane, Simulation,
-                        sphere_block)
+from rockimpact import (At, HertzMindlin, LinearCoulomb, ParameterError, ParticleState, Plane,
+                        Simulation, sphere_block)
 from rockimpact.dem.laws import damping_ratio, restitution_from_damping
 from rockimpact.state import FIXED
 
@@ -40,21 +40,95 @@ def test_size_scaled_stiffness_matches_constant_for_equal_grains(backend):
     assert f_max == pytest.approx(math.sqrt(p.mass[0] / 2 * KN), rel=1e-2)
 
 
-@pytest.mark.parametrize("e", [0.5, 0.8])
-def test_linear_damped_collision(backend, e):
-    """V3: a dashpot set from e gives restitution e (zeta = 0.21545 for e = 0.5)."""
-    if e == 0.5:
-        assert damping_ratio(0.5) == pytest.approx(0.21545, abs=1e-5)
-    assert restitution_from_damping(damping_ratio(e)) == pytest.approx(e, rel=1e-12)
-    p = two_grains(R50, RHO, gap=1e-4, v_rel=1.0)
-    sim = Simulation(p, LinearCoulomb(kn=KN, restitution=e), gravity=(0, 0, 0), safety=0.02,
-                     backend=backend)
-    *_, v_out = collide(sim, R50, 2e-3)
-    assert v_out == pytest.approx(e, rel=1e-2)
-    # what the dashpot took is in the ledger
-    budget = sim.energy()
-    assert budget.damping == pytest.approx(0.5 * p.mass[0] / 2 * (1 - e**2), rel=2e-2)
-    assert abs(budget.error) < 1e-2 * 0.5 * p.mass[0] / 2
+#: Damped laws at the default step (safety 0.1 of the critical one): a constant k_n gives
+#: 22 steps per grain-grain contact (the issue 16 case), K_n/D 31, Hertz about 20 at 5 m/s.
+DAMPED_LAWS = {"linear k_n": (LinearCoulomb(kn=KN), 1.0),
+               "linear K_n/D": (LinearCoulomb(kn_over_d=90e6), 1.0),
+               "Hertz-Mindlin": (HertzMindlin(young=70e6, poisson=0.25), 5.0)}
+GAP = 3e-3  # [m] several steps of approach: the first contact step is a real one
+
+
+def _rebound(sim, speed, separated):
+    """Run until ``separated(sim)``; the normal rebound speed over ``speed`` [-]."""
+    while not separated(sim):
+        sim.run(until=At(step=sim.step + 20))
+    v = sim.particles.velocity[np.argsort(sim.particles.ids)]
+    return float(np.linalg.norm(v[-1] - v[0]) if len(v) == 2 else v[0, 2]) / speed
+
+
+def _damped_collision(law, partner, speed, backend):
+    if partner == "grain":
+        p = two_grains(R50, RHO, gap=GAP, v_rel=speed)
+        sim = Simulation(p, law, gravity=(0, 0, 0), backend=backend)
+        def apart(s):  # moving apart, and as far as at the start
+            order = np.argsort(s.particles.ids)
+            x, v = s.particles.position[order, 0], s.particles.velocity[order, 0]
+            return v[1] > v[0] and x[1] - x[0] > 2 * R50 + GAP
+        m_eff = p.mass[0] / 2
+    else:
+        p = ParticleState.spheres([[0, 0, R50 + GAP]], R50, RHO, velocity=[[0, 0, -speed]])
+        sim = Simulation(p, law, planes=[Plane((0, 0, 0), (0, 0, 1))], gravity=(0, 0, 0),
+                         backend=backend)
+        def apart(s):
+            return s.particles.velocity[0, 2] > 0 and s.particles.position[0, 2] > R50 + GAP
+        m_eff = p.mass[0]
+    return sim, _rebound(sim, speed, apart), m_eff
+
+
+@pytest.mark.parametrize("partner", ["grain", "wall"])
+@pytest.mark.parametrize("name", list(DAMPED_LAWS))
+def test_restitution_at_the_default_step(backend, name, partner):
+    """V3 at the default step: a dashpot set from e rebounds at e within 1 % for
+    e = 0.2-0.9 (linear: zeta = -ln e / sqrt(pi^2 + ln^2 e), 0.21545 for 0.5; Hertz: the
+    same beta with c_n = 2 sqrt(5/6) beta sqrt(S_n m*), which unclipped gives e exactly).
+    The half-step dashpot gave 0.170 for 0.2 with a constant k_n (issue 16). What the
+    dashpot took is in the ledger, and the ledger closes (to 0.6 % of the energy at
+    e = 0.2, 0.12 % at half the step: second order)."""
+    assert damping_ratio(0.5) == pytest.approx(0.21545, abs=1e-5)
+    base, speed = DAMPED_LAWS[name]
+    for e in (0.2, 0.3, 0.5, 0.7, 0.9):
+        assert restitution_from_damping(damping_ratio(e)) == pytest.approx(e, rel=1e-12)
+        sim, rebound, m_eff = _damped_collision(base.replace(restitution=e), partner, speed,
+                                                backend)
+        assert rebound == pytest.approx(e, rel=1e-2), f"e = {e}"
+        budget, e_in = sim.energy(), 0.5 * m_eff * speed**2
+        assert budget.damping == pytest.approx(e_in * (1 - rebound**2), abs=1e-2 * e_in)
+        assert abs(budget.error) < 1e-2 * e_in  # second order: 0.6 % at e = 0.2
+
+
+def test_an_unknown_dashpot_is_refused_by_name():
+    with pytest.raises(ParameterError, match=r"dashpot must be one of \['second-order', "
+                                             r"'half-step'\], got 'implicit'"):
+        LinearCoulomb(kn=KN, restitution=0.5, dashpot="implicit")
+    with pytest.raises(ParameterError, match="dashpot must be one of"):
+        HertzMindlin(young=70e6, poisson=0.25, dashpot="")
+
+
+@pytest.mark.parametrize("dashpot, k", [("second-order", 2), ("half-step", 1)])
+@pytest.mark.parametrize("over_critical, stable", [(1.9, True), (2.1, False)])
+def test_the_critical_step_carries_the_dashpot(backend, dashpot, k, over_critical, stable):
+    """A dashpot fed the predicted end-of-step velocity lowers the stable step of a contact
+    from omega dt = 2 to 2 (sqrt(1 + 4 zeta^2) - 2 zeta) (0.65 for e = 0.05, zeta = 0.69),
+    the half-step one to Belytschko's 2 (sqrt(1 + zeta^2) - zeta) (1.05), and the law's
+    critical step carries that factor: a grain resting on a wall (constant k_n, m* = m, so
+    the limit is 2 t_crit), nudged, comes to rest at m g / k_n at 1.9 t_crit and chatters
+    at 2.1 t_crit."""
+    law = LinearCoulomb(kn=KN, restitution=0.05, dashpot=dashpot)
+    zeta = damping_ratio(0.05)
+    m = 4 / 3 * math.pi * R50**3 * RHO
+    t_crit = math.sqrt(m / KN) * (math.sqrt(1 + k**2 * zeta**2) - k * zeta)
+    rest = R50 - m * 9.81 / KN
+    p = ParticleState.spheres([[0, 0, rest]], R50, RHO, velocity=[[0, 0, 1e-4]],
+                              rotation=False)
+    sim = Simulation(p, law, planes=[Plane((0, 0, 0), (0, 0, 1))], backend=backend,
+                     dt=over_critical * t_crit, allow_supercritical=True)
+    assert sim.dt_critical == pytest.approx(t_crit, rel=1e-12)
+    sim.run(until=At(step=400))
+    offset = abs(sim.particles.position[0, 2] - rest)
+    if stable:
+        assert offset < 1e-9 * (R50 - rest)
+    else:  # the nudge (2 % of the overlap) grows until the grain chatters on the wall
+        assert offset > 0.2 * (R50 - rest)
 
 
 @pytest.mark.parametrize("material", [

@@ -350,8 +350,12 @@ def test_impact_paraview_output_is_readable(small_impact):
     assert len(frames) >= 5 and (pv / "grains.pvd").exists() and (pv / "forces.pvd").exists()
     grains = meshio.read(frames[-1])
     assert grains.points.shape == (n_grains, 3) and grains.point_data["speed"].max() > 0
-    forces = meshio.read(sorted(pv.glob("forces_*.vtu"))[-1])
-    assert forces.cells[0].data.shape[1] == 2 and len(forces.cells[0].data) > n_grains
+    force_frames = sorted(pv.glob("forces_*.vtu"))
+    # the settled bed before the hit holds more than one contact per grain (coordination 4
+    # in this small box, its walls included); the last frame, the stratum thrown up after
+    # the rebound, fewer but some
+    first, last = (meshio.read(force_frames[k]).cells[0].data for k in (0, -1))
+    assert first.shape[1] == 2 and len(first) > 1.5 * n_grains and len(last) > 0
     series = sorted(pv.glob("farfield_*.xdmf"))
     n_frames = 0
     for name in series:

@@ -38,17 +38,21 @@ def test_facet_candidates_agree():
     assert a[0].size > 20
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
 
+#: a long step, so that some random pairs are within |v_n| dt/2 of touching
+DT = 2e-4
+
 
 @pytest.mark.parametrize("law", [LinearCoulomb(kn_over_d=90e6, friction=0.3, restitution=0.6),
                                  HertzMindlin(young=1e8, poisson=0.3, friction=0.3, restitution=0.7)])
 def test_pair_and_gather_kernels_agree(law):
-    """Dense random overlaps with spin and old springs (slip and stick): same forces,
-    torques, springs and energies."""
+    """Dense random overlaps with spin and old springs (slip and stick), and pairs about to
+    touch: same forces, torques, springs and energies."""
     rng = np.random.default_rng(2)
     n = 300
     pos = rng.random((n, 3)) * 0.5
     radius = 0.03 + 0.01 * rng.random(n)
     vel, omega = rng.normal(size=(n, 3)), rng.normal(size=(n, 3)) * 5
+    vel_p = vel + 0.1 * rng.normal(size=(n, 3))  # the end-of-step prediction the dashpots read
     mass = 2690 * 4 / 3 * np.pi * radius**3
     offsets, partners = reference.build_pairs(pos, radius, None, None, None, None, 0.005)
     # half the pairs carry a spring (as after a rebuild), the rest none
@@ -60,15 +64,20 @@ def test_pair_and_gather_kernels_agree(law):
         active = np.any(shear0 != 0, axis=1).astype(np.uint8)  # the kernels' precondition
         force, torque = np.zeros((n, 3)), np.zeros((n, 3))
         e = f.pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, active,
-                          force, torque, P, 1e-5, True, True, True)
+                          force, torque, P, DT, True, True, True, vel_p, law.has_dashpots(),
+                          law.damps_near_touch())
         t_offsets, t_pairs = k.transpose_pairs(offsets, partners)
         v, w = vel.copy(), omega.copy()
         pn = np.array([[0.0, 0, 0]])
         e2 = f.gather_kick(v, w, pos, radius, mass, 1 / mass, 1 / (0.4 * mass * radius**2),
                            np.zeros(n, np.uint8), force, torque, t_offsets, t_pairs, pf, pn, np.array([[0.0, 0, 1]]), np.zeros((n, 1, 3)),
                            law.kernel_parameters("rigid"), np.zeros((1, 3)), np.zeros((1, 3)),
-                           False, np.array([0, 0, -9.81]), 1e-5, True)
-        out.append((shear, pf, force, torque, v, w, e, e2))
+                           False, np.array([0, 0, -9.81]), DT, True, vel_p,
+                           law.has_dashpots(), law.damps_near_touch())
+        out.append((shear, pf, force, torque, v, w, e, e2, active))
+    # a linear dashpot also acts on pairs within |v_n| dt/2 of touching (active = 2)
+    assert (2 in out[0][8]) == law.damps_near_touch()
+    assert np.array_equal(out[0][8], out[1][8])
     for x, y in zip(out[0][:6], out[1][:6]):
         assert np.allclose(x, y, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(y).max()))
     assert np.allclose(out[0][6], out[1][6], rtol=1e-9)
@@ -95,7 +104,9 @@ def test_block_kernel_agrees(law):
         shear, ef, et, res = shear0.copy(), np.zeros((200, 3)), np.zeros((200, 3)), np.zeros(6)
         e = k.block_forces(pos, vel, omega, radius, mass, grains, shear, bpos,
                            np.array([0.3, 0.0, -2.0]), np.array([0.0, 4.0, 0.0]), 0.15, 50.0,
-                           law.kernel_parameters("rigid"), 1e-5, ef, et, True, res)
+                           law.kernel_parameters("rigid"), DT, ef, et, True, res,
+                           vel + 0.1, np.array([0.3, 0.1, -2.1]), law.has_dashpots(),
+                           law.damps_near_touch())
         out.append((shear, ef, et, res, np.array(e)))
     assert np.abs(out[0][3]).max() > 0
     for x, y in zip(*out):
@@ -119,7 +130,7 @@ def test_facet_kernel_agrees():
         shear, ef, et, vf = shear0.copy(), np.zeros((150, 3)), np.zeros((150, 3)), np.zeros_like(wall.vertices)
         e = k.facet_forces(pos, vel, omega, radius, mass, grain, facet, shear, wall.vertices,
                            wall.vertex_velocity, wall.triangles, law.kernel_parameters("rigid"),
-                           1e-5, ef, et, vf, True)
+                           1e-5, ef, et, vf, True, vel + 0.1, law.has_dashpots())
         stored = k.facet_elastic_energy(pos, radius, grain, facet, shear, wall.vertices,
                                         wall.triangles, law.kernel_parameters("rigid"))
         out.append((shear, ef, et, vf, np.array(e), np.array(stored)))
@@ -142,6 +153,24 @@ def test_fixed_grain_power_agrees():
     for backend in (kernels, reference):
         got = backend.fixed_power(fixed, force, torque, mass, vel, omega, gravity)
         assert got == pytest.approx(expected, rel=1e-12)
+
+
+def test_predicted_velocities_agree_and_keep_the_drivers_velocity():
+    """The end-of-step velocity the dashpots read, v + dt/2 F/m: the same in both backends
+    and equal to a hand sum; grains of prescribed motion keep their velocity."""
+    from rockimpact.flags import FIXED
+
+    rng = np.random.default_rng(6)
+    n, dt = 60, 1e-4
+    vel, force = rng.normal(size=(n, 3)), rng.normal(size=(n, 3)) * 100
+    inv_mass = 1 / rng.uniform(0.5, 2.0, n)
+    flags = np.zeros(n, dtype=np.uint8)
+    flags[[5, 22]] = FIXED
+    expected = np.where((flags == FIXED)[:, None], vel, vel + 0.5 * dt * force * inv_mass[:, None])
+    for backend in (kernels, reference):
+        out = np.full((n, 3), np.nan)
+        backend.predict_velocity(vel, force, inv_mass, flags, dt, out)
+        assert np.allclose(out, expected, rtol=1e-14, atol=0)
 
 
 def test_grain_energies_agree_and_leave_the_drivers_out():
@@ -175,9 +204,9 @@ def _sticky_law(pull):
     from rockimpact.jit import DEM_OPTIONS
 
     @numba.njit(inline="always", **DEM_OPTIONS)
-    def sticky_force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz, r_eff, m_eff, P, dt):
-        fx, fy, fz, sx, sy, sz, ef, ed = linear_force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz,
-                                                      r_eff, m_eff, P, dt)
+    def sticky_force(delta, nx, ny, nz, vx, vy, vz, un, sx, sy, sz, r_eff, m_eff, P, dt):
+        fx, fy, fz, sx, sy, sz, ef, ed = linear_force(delta, nx, ny, nz, vx, vy, vz, un, sx, sy,
+                                                      sz, r_eff, m_eff, P, dt)
         return fx + pull * nx, fy + pull * ny, fz + pull * nz, sx, sy, sz, ef, ed
 
     @dataclass(frozen=True)
@@ -200,7 +229,8 @@ def test_two_laws_of_the_same_name_never_share_compiled_kernels():
         force, torque = np.zeros((2, 3)), np.zeros((2, 3))
         k.pair_forces(pos, np.zeros((2, 3)), np.zeros((2, 3)), radius, mass, offsets,
                       partners, np.zeros((1, 3)), np.zeros((1, 6)), np.ones(1, np.uint8),
-                      force, torque, law.kernel_parameters("grain"), 1e-5, False, False, False)
+                      force, torque, law.kernel_parameters("grain"), 1e-5, False, False, False,
+                      np.zeros((2, 3)), False, False)
         forces.append(force[0, 0])
     assert forces[0] == pytest.approx(-1e6 * 0.001)  # the overlap pushes the row grain back
     assert forces[1] - forces[0] == pytest.approx(250.0)

@@ -37,14 +37,19 @@ class RaiseFriction(Operation):
 
 class SetRestitution(Operation):
     """Set the restitution of the law's contact dashpots to ``restitution`` [-] (1: none,
-    the paper's impact; below 1 to let a packing settle)."""
+    the paper's impact; below 1 to let a packing settle), and their scheme to ``dashpot``
+    ("second-order" or "half-step", :class:`~rockimpact.LinearCoulomb`) unless None."""
 
-    def __init__(self, restitution: float, trigger: Trigger | None = None):
+    def __init__(self, restitution: float, trigger: Trigger | None = None,
+                 dashpot: str | None = None):
         check_range("restitution", restitution, 0.0, 1.0, "-")
-        self.restitution, self.trigger = float(restitution), trigger
+        self.restitution, self.trigger, self.dashpot = float(restitution), trigger, dashpot
 
     def apply(self, sim) -> None:
-        sim.law = sim.law.replace(restitution=self.restitution)
+        changes = {"restitution": self.restitution}
+        if self.dashpot is not None:
+            changes["dashpot"] = self.dashpot
+        sim.law = sim.law.replace(**changes)
 
 
 def resting_height(particles, center_xy, radius: float) -> float:

@@ -29,17 +29,21 @@ class ContactLaw(ABC):
     class attributes (``force = staticmethod(my_force)``), written once for the scalar
     contact and compiled by Numba, and their NumPy twins, vectorised over K contacts:
 
-    ``force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz, r_eff, m_eff, P, dt)``
+    ``force(delta, nx, ny, nz, vx, vy, vz, un, sx, sy, sz, r_eff, m_eff, P, dt)``
         Numba, ``inline="always"``. One contact of overlap ``delta`` > 0 [m] (the kernels
-        call the law only for overlapping pairs), unit normal n from the grain to its
-        partner, relative velocity v of the grain's contact point [m/s], tangential history
+        call the law only for overlapping pairs, and for pairs about to touch or just apart
+        if :meth:`damps_near_touch`), unit normal n from the grain to its
+        partner, relative velocity v of the grain's contact point at the half step [m/s],
+        the normal approach speed ``un`` predicted at the end of the step [m/s] (what a
+        dashpot reads: :mod:`rockimpact.dem.laws.slider`), tangential history
         s [m], effective radius ``r_eff`` [m] and mass ``m_eff`` [kg], the law's parameter
         vector ``P`` (:meth:`kernel_parameters`) and the step ``dt`` [s]. Returns
         ``(fx, fy, fz, sx, sy, sz, e_friction, e_damping)``: the force on the grain [N] (its
         partner receives the opposite), the new history [m], and the energy the contact
         dissipated in this step by friction and by viscous damping [J].
-    ``force_reference(delta, n, v, s, r_eff, m_eff, P, dt)``
-        Its NumPy twin: ``delta``, ``r_eff``, ``m_eff`` (K,); ``n``, ``v``, ``s`` (K, 3).
+    ``force_reference(delta, n, v, un, s, r_eff, m_eff, P, dt)``
+        Its NumPy twin: ``delta``, ``un``, ``r_eff``, ``m_eff`` (K,); ``n``, ``v``, ``s``
+        (K, 3).
         Returns (force (K, 3), history (K, 3), e_friction, e_damping) with the energies
         summed over the contacts.
     ``energy(delta, sx, sy, sz, r_eff, P)``
@@ -85,6 +89,19 @@ class ContactLaw(ABC):
     def needs_effective_mass(self) -> bool:
         """Whether ``force`` reads ``m_eff`` (dashpots; otherwise 0 is passed)."""
         return True
+
+    def has_dashpots(self) -> bool:
+        """Whether ``force`` has dashpots, which read ``un``, the approach speed predicted
+        at the end of the step (the integrator predicts it only then)."""
+        return True
+
+    def damps_near_touch(self) -> bool:
+        """Whether the kernels also call ``force`` for contacts within half a step of
+        touching, with ``delta`` <= 0 (-|v_n| dt/2 < delta), for the dashpot's impulse over
+        the part of the step the contact lasts (``spring_dashpot_slider`` does it: no
+        spring, no friction). A law with dashpots built on the slider says yes; one that
+        cannot take ``delta`` <= 0 keeps the default."""
+        return False
 
     def replace(self, **changes) -> "ContactLaw":
         """The same law with ``changes`` to its parameters (e.g. ``friction=0.35``); a

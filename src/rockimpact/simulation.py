@@ -398,6 +398,9 @@ class Simulation:
             self._rebuild()
         elif self.block is not None and self.neighbours.block_moved_too_far(self.block):
             self.neighbours.rebuild_block(self.particles, self.contacts, self.block)
+        self.integrator.predict_velocities = self.forces.dashpots
+        if self.forces.dashpots:
+            self.integrator.predict(dt, self.particles, self.block)
         t3 = clock()
         self._contact_forces(dt)
         t4 = clock()
@@ -419,7 +422,9 @@ class Simulation:
 
     def _contact_forces(self, dt: float) -> None:
         ef, ed, works = self.forces.compute(dt, self.particles, self.contacts, self.block,
-                                            self.facet_walls)
+                                            self.facet_walls,
+                                            self.integrator.predicted(self.particles, self.block,
+                                                                      dt))
         for work in works:
             self.ledger.book(wall_work=work)
         self.ledger.book(friction=ef, damping=ed)

@@ -5,6 +5,11 @@ every step::
     (contact forces at the new positions)
     second half:  v += dt/2 F/m,  w += dt/2 T/I                   (grains, block)
 
+Where the contact law has dashpots, every body's velocity at the end of the step is
+predicted after the drift (and after a neighbour rebuild, which re-sorts the grains),
+v(t + dt/2) + dt/2 F(t)/m (:meth:`VelocityVerlet.predict`); the dashpots read it, so that
+they are second order (:mod:`rockimpact.dem.laws.slider`).
+
 The tangential spring of a contact grows by v_t(t + dt/2) dt, which is exactly the relative
 displacement of the drift, so the spring and the motion stay synchronised at every size
 ratio (Vyas et al. 2025, Comput. Phys. Commun. 310, 109524). The grains' second half-kick
@@ -37,12 +42,36 @@ class VelocityVerlet:
     def __init__(self, gravity: np.ndarray, backend: str):
         self.gravity = gravity
         self.kernels = BACKENDS[backend]
+        #: Whether the step predicts the end-of-step velocities (the law has dashpots)
+        self.predict_velocities = False
 
     def refresh(self, particles) -> None:
         p = particles
         self.inv_mass = 1.0 / p.mass
         self.inv_inertia = 1.0 / p.inertia
         self.fixed = np.flatnonzero(p.flags & FIXED)
+        if getattr(self, "_predicted", np.zeros(0)).shape != p.velocity.shape:
+            self._predicted = np.zeros_like(p.velocity)
+        self._block_predicted = np.zeros(3)
+
+    def predict(self, dt: float, particles, block) -> None:
+        """Predict the grains' and the block's velocities at the end of the step from the
+        last forces, v + dt/2 F/m, after the drift (:meth:`predicted` returns them)."""
+        p = particles
+        self.kernels.predict_velocity(p.velocity, p.force, self.inv_mass, p.flags, dt,
+                                      self._predicted)
+        if block is not None:
+            b = block
+            self._block_predicted[...] = b.velocity + 0.5 * dt * (b.force / b.mass
+                                                                  + self.gravity)
+
+    def predicted(self, particles, block, dt: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """The grains' (n, 3) and the block's (3,) velocities predicted at the end of this
+        step [m/s] (:meth:`predict`); their velocities themselves where nothing is
+        predicted or for forces without a step (``dt`` = 0)."""
+        if not self.predict_velocities or dt == 0.0:
+            return particles.velocity, None if block is None else block.velocity
+        return self._predicted, None if block is None else self._block_predicted
 
     def first_half(self, dt: float, particles, contacts, block, walls, step: int) -> float:
         """Half-kick and drift of grains and block, move the walls; returns the largest
@@ -68,7 +97,7 @@ class VelocityVerlet:
         and the power of grains of prescribed motion."""
         p = particles
         ef, ed, check = forces.gather_kick(dt, p, contacts, self.inv_mass, self.inv_inertia,
-                                           self.gravity)
+                                           self.gravity, self.predicted(p, None, dt)[0])
         if not math.isfinite(check):
             raise_non_finite(p, step)
         ledger.book(friction=ef, damping=ed)

@@ -67,6 +67,10 @@ class ContactForces:
         self._P_rigid = law.kernel_parameters("rigid")
         self._use_r = bool(law.needs_effective_radius())
         self._use_m = bool(law.needs_effective_mass())
+        self._near = bool(law.damps_near_touch())
+        #: Whether the law has dashpots, which read the velocities predicted at the end of
+        #: the step (:class:`~rockimpact.dem.integrator.VelocityVerlet`)
+        self.dashpots = bool(law.has_dashpots())
         self._plane_point = np.array([q.point for q in self.planes]).reshape(-1, 3)
         self._plane_normal = np.array([q.normal for q in self.planes]).reshape(-1, 3)
 
@@ -77,22 +81,26 @@ class ContactForces:
             self.ext_force, self.ext_torque = np.zeros((n_grains, 3)), np.zeros((n_grains, 3))
 
     # ------------------------------------------------------------------ the phase
-    def compute(self, dt: float, particles, contacts, block, walls: list[FacetWall]):
+    def compute(self, dt: float, particles, contacts, block, walls: list[FacetWall],
+                predicted: tuple):
         """Grain-grain, block and facet contacts at the drifted positions (``dt`` = 0: forces
-        only, histories kept). Returns the step's friction and damping [J] and the work of
+        only, histories kept); ``predicted`` = (grains', block's) end-of-step velocities
+        [m/s] for the dashpots. Returns the step's friction and damping [J] and the work of
         each facet wall on the grains [J]."""
         k, p, c = self.kernels, particles, contacts
+        vel_p, bvel_p = predicted
         ef, ed = k.pair_forces(p.position, p.velocity, p.angular_velocity, p.radius, p.mass,
                                c.offsets, c.partners, c.shear, c.pair_force, c.active,
                                p.force, p.torque, self._P_grain, dt, self.rotate, self._use_r,
-                               self._use_m)
+                               self._use_m, vel_p, self.dashpots, self._near)
         if block is not None:
             b = block
             bf, bd = k.block_forces(p.position, p.velocity, p.angular_velocity, p.radius, p.mass,
                                     c.block_grains, c.block_shear, b.position, b.velocity,
                                     b.angular_velocity, b.radius, b.mass, self._P_rigid, dt,
                                     self.ext_force, self.ext_torque, self.rotate,
-                                    self.block_load)
+                                    self.block_load, vel_p, bvel_p, self.dashpots,
+                                    self._near)
             ef += bf
             ed += bd
         works = []
@@ -102,16 +110,18 @@ class ContactForces:
                                            p.mass, fc.grain, fc.facet, fc.shear, wall.vertices,
                                            wall.vertex_velocity, wall.triangles, self._P_rigid,
                                            dt, self.ext_force, self.ext_torque,
-                                           wall.vertex_force, self.rotate)
+                                           wall.vertex_force, self.rotate, vel_p,
+                                           self.dashpots)
             ef += wf
             ed += wd
             works.append(wall.book_work(power, dt))
         return ef, ed, works
 
     def gather_kick(self, dt: float, particles, contacts, inv_mass, inv_inertia,
-                    gravity) -> tuple[float, float, float]:
+                    gravity, vel_p) -> tuple[float, float, float]:
         """Resultants on the grains (pairs' partner share, planes, the block's and facets'
-        loads, gravity) and the second half-kick, fused in one pass over the grains.
+        loads, gravity) and the second half-kick, fused in one pass over the grains
+        (``vel_p``: the end-of-step velocities the planes' dashpots read [m/s]).
         Returns (friction, damping) of the plane contacts [J] and a checksum that is not
         finite as soon as a grain is not."""
         p, c = particles, contacts
@@ -119,7 +129,8 @@ class ContactForces:
             p.velocity, p.angular_velocity, p.position, p.radius, p.mass, inv_mass,
             inv_inertia, p.flags, p.force, p.torque, c.t_offsets, c.t_pairs, c.pair_force,
             self._plane_point, self._plane_normal, c.plane_shear, self._P_rigid,
-            self.ext_force, self.ext_torque, self.external, gravity, dt, self.rotate)
+            self.ext_force, self.ext_torque, self.external, gravity, dt, self.rotate,
+            vel_p, self.dashpots, self._near)
 
     # ------------------------------------------------------------------ measures
     def elastic_energy(self, particles, contacts, block, walls: list[FacetWall]) -> float:

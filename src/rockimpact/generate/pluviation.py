@@ -206,8 +206,9 @@ class Pluviation(Generator):
     #: The version of the algorithm: a change of the code that changes the packings it makes
     #: (the hopper's lattice, the release, the friction lock) raises it, so that the cache
     #: never serves a packing of another algorithm (2: the HCP hopper and the lock; 3: the
-    #: time step of 0.7 of the critical one and the wider skin).
-    ALGORITHM = 3
+    #: time step of 0.7 of the critical one and the wider skin; 4: the critical step
+    #: carries the half-step dashpots' factor, 0.81 at e = 0.5).
+    ALGORITHM = 4
 
     def parameters(self) -> dict:
         """Everything that defines the packing (the cache key with the seed), the algorithm's
@@ -220,12 +221,13 @@ class Pluviation(Generator):
 
     def estimate(self, seed: int) -> tuple[int, float]:
         """(grains, seconds): how many grains :meth:`generate` rains for ``seed``, and roughly
-        how long it takes on two cores, t ~ N (2.5 ms + N 60 ns) (fitted to 10,937 grains in
-        35 s and 140,775 in 26 min on a 2-vCPU AMD EPYC in a slow hour, 2026-12-17; the
-        deeper the box, the longer each grain falls)."""
+        how long it takes on two cores, t ~ 1.38 N (2.5 ms + N 60 ns) (fitted to 10,937
+        grains in 35 s and 140,775 in 26 min on a 2-vCPU AMD EPYC in a slow hour, 2026-12-17,
+        by algorithm 3; algorithm 4 took 1.35-1.43 times as long on the demo's box,
+        2026-12-19; the deeper the box, the longer each grain falls)."""
         lx, ly, lz = (float(v) for v in self.size)
         n = len(self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, np.random.default_rng(seed)))
-        return n, n * (2.5e-3 + 6e-8 * n)
+        return n, 1.38 * n * (2.5e-3 + 6e-8 * n)
 
     def generate(self, seed: int, progress: bool = False):
         """(ParticleState, PluviationReport) for random ``seed``."""
@@ -240,8 +242,11 @@ class Pluviation(Generator):
         speed = math.sqrt(2.0 * G * self.fall_height)
         grains.velocity[:, 2] = -speed
         hopper = _Hopper(speed, 0.5 * self.psd.d_max, 0.3 * speed)
+        # the dashpots are a device of the deposition: the half-step ones, cheaper and more
+        # stable than the second-order ones, which would take 1.6x the steps at 1.25x the cost
         law = LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
-                            friction=self.friction, restitution=self.restitution)
+                            friction=self.friction, restitution=self.restitution,
+                            dashpot="half-step")
         m_g_d = float(np.mean(grains.mass)) * G * self.psd.d50
         lock = _Lock(hopper, self.lock_level * m_g_d, self.lock_friction)
         sim = Simulation(grains, law, planes=box_planes((0, 0, 0), (lx, ly, 1e3)),

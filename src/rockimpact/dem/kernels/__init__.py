@@ -14,7 +14,7 @@ from numba.core.dispatcher import Dispatcher
 from ...jit import specialise
 from . import forces
 from .facets import COPLANAR, closest_on_triangle
-from .motion import drift, fixed_power, grain_energies
+from .motion import drift, fixed_power, grain_energies, predict_velocity
 from .search import (
     build_pairs, carry_pair_history, cell_sort, facet_candidates, transpose_pairs,
 )
@@ -22,7 +22,7 @@ from .search import (
 __all__ = ["COPLANAR", "ContactKernels", "build_pairs", "carry_pair_history", "cell_sort",
            "closest_on_triangle", "drift", "facet_candidates", "fixed_power", "for_law",
            "for_law_class",
-           "grain_energies", "transpose_pairs"]
+           "grain_energies", "predict_velocity", "transpose_pairs"]
 
 #: The force kernels and whether each runs its loop in parallel.
 FORCE_KERNELS = {"pair_forces": True, "gather_kick": True, "block_forces": True,

@@ -24,19 +24,25 @@ law_energy = None
 
 
 def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, active, force,
-                torque, P, dt, rotate, use_r, use_m):
+                torque, P, dt, rotate, use_r, use_m, vel_p, predicted, near):
     """Forces of every listed pair at this step; updates ``shear``, ``pf`` and ``active``.
 
     For a pair in contact, ``active[p]`` = 1 and ``pf[p]`` = (force on the row grain [N],
     torque on the partner [N m]); a pair apart has ``active[p]`` = 0, ``pf[p]`` = 0 and no
     spring (reset once, when it separates; so a pair that carries a spring must come in
     with ``active`` = 1, as :mod:`rockimpact.dem.neighbours` ensures at a rebuild). The
+    dashpots read the approach speeds of the velocities ``vel_p`` predicted at the end of
+    the step if ``predicted`` (else 0 is passed; :mod:`rockimpact.dem.laws.slider`). With
+    ``near`` (the law's
+    :meth:`~rockimpact.roles.ContactLaw.damps_near_touch`), a pair apart by less than
+    |u_n| dt/2 gets the dashpot's force, ``active[p]`` = 2 and no spring. The
     row grain's share is summed here into ``force``/``torque`` (overwritten);
     :func:`gather_kick` adds the partners' share. ``use_r`` and ``use_m`` say whether the
     law reads the effective radius and mass (otherwise 0 is passed: they cost a division).
     Returns (friction, damping) energy of the step [J].
     """
     n = pos.shape[0]
+    h = 0.5 * dt
     e_fric = 0.0
     e_damp = 0.0
     for i in prange(n):
@@ -56,6 +62,29 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
             rs = ri + radius[j]
             d2 = dx * dx + dy * dy + dz * dz
             if d2 >= rs * rs:
+                if near:
+                    d = math.sqrt(d2)
+                    un = ((vel_p[i, 0] - vel_p[j, 0]) * dx + (vel_p[i, 1] - vel_p[j, 1]) * dy
+                          + (vel_p[i, 2] - vel_p[j, 2]) * dz) / d
+                    if rs - d + abs(un) * h > 0.0:
+                        fx, fy, fz, sx, sy, sz, ef, ed = law_force(
+                            rs - d, dx / d, dy / d, dz / d, 0.0, 0.0, 0.0, un, 0.0, 0.0, 0.0,
+                            ri * radius[j] / rs, mass[i] * mass[j] / (mass[i] + mass[j]), P,
+                            dt)
+                        active[p] = 2
+                        shear[p, 0] = 0.0
+                        shear[p, 1] = 0.0
+                        shear[p, 2] = 0.0
+                        pf[p, 0] = fx
+                        pf[p, 1] = fy
+                        pf[p, 2] = fz
+                        for k in range(3, 6):
+                            pf[p, k] = 0.0
+                        fix += fx
+                        fiy += fy
+                        fiz += fz
+                        e_damp += ed
+                        continue
                 if active[p]:
                     # only on separation: a pair that stays apart is not written
                     active[p] = 0
@@ -73,6 +102,10 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
             vx = vel[i, 0] - vel[j, 0]
             vy = vel[i, 1] - vel[j, 1]
             vz = vel[i, 2] - vel[j, 2]
+            un = 0.0
+            if predicted:
+                un = ((vel_p[i, 0] - vel_p[j, 0]) * nx + (vel_p[i, 1] - vel_p[j, 1]) * ny
+                      + (vel_p[i, 2] - vel_p[j, 2]) * nz)
             ai = ri - 0.5 * delta
             aj = radius[j] - 0.5 * delta
             if rotate:
@@ -85,7 +118,7 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
             r_eff = ri * radius[j] / rs if use_r else 0.0
             m_eff = mass[i] * mass[j] / (mass[i] + mass[j]) if use_m else 0.0
             fx, fy, fz, sx, sy, sz, ef, ed = law_force(
-                delta, nx, ny, nz, vx, vy, vz, shear[p, 0], shear[p, 1], shear[p, 2],
+                delta, nx, ny, nz, vx, vy, vz, un, shear[p, 0], shear[p, 1], shear[p, 2],
                 r_eff, m_eff, P, dt)
             shear[p, 0] = sx
             shear[p, 1] = sy
@@ -120,7 +153,8 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
 
 def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, force, torque,
                 t_offsets, t_pairs, pf, plane_point, plane_normal, plane_shear,
-                P_rigid, ext_force, ext_torque, has_ext, gravity, dt, rotate):
+                P_rigid, ext_force, ext_torque, has_ext, gravity, dt, rotate, vel_p, predicted,
+                near):
     """Resultant on every grain, then the second half-kick v += dt/2 F/m.
 
     ``force``/``torque`` hold the row share of the pairs (:func:`pair_forces`); this adds the
@@ -158,21 +192,33 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
             dist = ((pos[i, 0] - plane_point[w, 0]) * nwx + (pos[i, 1] - plane_point[w, 1]) * nwy
                     + (pos[i, 2] - plane_point[w, 2]) * nwz)
             delta = ri - dist
+            # normal from the grain to the wall
+            nx, ny, nz = -nwx, -nwy, -nwz
+            vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
+            un = 0.0
+            if predicted:
+                un = vel_p[i, 0] * nx + vel_p[i, 1] * ny + vel_p[i, 2] * nz
             if delta <= 0.0:
                 plane_shear[i, w, 0] = 0.0
                 plane_shear[i, w, 1] = 0.0
                 plane_shear[i, w, 2] = 0.0
+                if near and delta + abs(un) * h > 0.0:
+                    # about to touch or just apart: the dashpot's impulse only
+                    cfx, cfy, cfz, sx, sy, sz, ef, ed = law_force(
+                        delta, nx, ny, nz, 0.0, 0.0, 0.0, un, 0.0, 0.0, 0.0, ri, mass[i],
+                        P_rigid, dt)
+                    fx += cfx
+                    fy += cfy
+                    fz += cfz
+                    e_damp += ed
                 continue
-            # normal from the grain to the wall
-            nx, ny, nz = -nwx, -nwy, -nwz
-            vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
             a = ri - 0.5 * delta
             if rotate:
                 vx += a * (omega[i, 1] * nz - omega[i, 2] * ny)
                 vy += a * (omega[i, 2] * nx - omega[i, 0] * nz)
                 vz += a * (omega[i, 0] * ny - omega[i, 1] * nx)
             cfx, cfy, cfz, sx, sy, sz, ef, ed = law_force(
-                delta, nx, ny, nz, vx, vy, vz, plane_shear[i, w, 0], plane_shear[i, w, 1],
+                delta, nx, ny, nz, vx, vy, vz, un, plane_shear[i, w, 0], plane_shear[i, w, 1],
                 plane_shear[i, w, 2], ri, mass[i], P_rigid, dt)
             plane_shear[i, w, 0] = sx
             plane_shear[i, w, 1] = sy
@@ -217,13 +263,19 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
 
 
 def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomega, b_radius,
-                 b_mass, P, dt, ext_force, ext_torque, rotate, out):
+                 b_mass, P, dt, ext_force, ext_torque, rotate, out, vel_p, bvel_p, predicted,
+                 near):
     """Contacts of the block (a sphere) with its candidate ``grains``.
 
     Adds each grain's force and torque to ``ext_force``/``ext_torque`` (a grain appears
     once, so the writes are race-free); writes the block's resultant force and torque into
-    ``out[0:3]``, ``out[3:6]``. Returns (friction, damping) energy of the step [J].
+    ``out[0:3]``, ``out[3:6]``. The dashpots read the grains' and the block's predicted
+    velocities ``vel_p``, ``bvel_p`` if ``predicted``; with ``near``, a grain apart by less
+    than |u_n| dt/2
+    gets the dashpot's force (:func:`pair_forces`). Returns (friction, damping) energy of
+    the step [J].
     """
+    h = 0.5 * dt
     fbx = 0.0
     fby = 0.0
     fbz = 0.0
@@ -243,10 +295,30 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
             shear[c, 0] = 0.0
             shear[c, 1] = 0.0
             shear[c, 2] = 0.0
-            continue
+            if not near:
+                continue
         d = math.sqrt(d2)
         nx, ny, nz = dx / d, dy / d, dz / d
         delta = rs - d
+        un = 0.0
+        if predicted:
+            un = ((vel_p[i, 0] - bvel_p[0]) * nx + (vel_p[i, 1] - bvel_p[1]) * ny
+                  + (vel_p[i, 2] - bvel_p[2]) * nz)
+        if delta <= 0.0:
+            if delta + abs(un) * h <= 0.0:
+                continue
+            # about to touch or just apart: the dashpot's impulse only
+            fx, fy, fz, sx, sy, sz, ef, ed = law_force(
+                delta, nx, ny, nz, 0.0, 0.0, 0.0, un, 0.0, 0.0, 0.0,
+                radius[i] * b_radius / rs, mass[i] * b_mass / (mass[i] + b_mass), P, dt)
+            ext_force[i, 0] += fx
+            ext_force[i, 1] += fy
+            ext_force[i, 2] += fz
+            fbx -= fx
+            fby -= fy
+            fbz -= fz
+            e_damp += ed
+            continue
         ai = radius[i] - 0.5 * delta
         ab = b_radius - 0.5 * delta
         wx = ab * bomega[0]
@@ -262,7 +334,7 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
         r_eff = radius[i] * b_radius / rs
         m_eff = mass[i] * b_mass / (mass[i] + b_mass)
         fx, fy, fz, sx, sy, sz, ef, ed = law_force(
-            delta, nx, ny, nz, vx, vy, vz, shear[c, 0], shear[c, 1], shear[c, 2],
+            delta, nx, ny, nz, vx, vy, vz, un, shear[c, 0], shear[c, 1], shear[c, 2],
             r_eff, m_eff, P, dt)
         shear[c, 0] = sx
         shear[c, 1] = sy
@@ -295,14 +367,16 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
 
 def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, vertices,
                  vertex_velocity, triangles, P, dt, ext_force, ext_torque, vertex_force,
-                 rotate):
+                 rotate, vel_p, predicted):
     """Contacts of grains with triangle facets whose vertices move.
 
     A contact's wall velocity is the barycentric interpolation of the vertex velocities;
     its reaction goes to the vertices with the same weights (the transpose), so the power
     the grains receive equals the power the vertices deliver. A shared edge or vertex is
-    one contact, and a grain sliding across an edge keeps its spring. Serial: several
-    grains load one vertex. Returns (friction, damping) energy of the step [J] and the
+    one contact, and a grain sliding across an edge keeps its spring. The dashpot reads the
+    grains' predicted velocities ``vel_p`` (if ``predicted``) against the wall's (it damps
+    from the first
+    overlap: no contacts about to touch here). Serial: several grains load one vertex. Returns (friction, damping) energy of the step [J] and the
     wall's power on the grains [W].
     """
     n_c = cand_grain.shape[0]
@@ -327,13 +401,16 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
         wvy = u * vertex_velocity[a, 1] + v * vertex_velocity[b, 1] + w * vertex_velocity[cc, 1]
         wvz = u * vertex_velocity[a, 2] + v * vertex_velocity[b, 2] + w * vertex_velocity[cc, 2]
         vx, vy, vz = vel[i, 0] - wvx, vel[i, 1] - wvy, vel[i, 2] - wvz
+        un = 0.0
+        if predicted:
+            un = (vel_p[i, 0] - wvx) * nx + (vel_p[i, 1] - wvy) * ny + (vel_p[i, 2] - wvz) * nz
         ai = ri - 0.5 * delta
         if rotate:
             vx += ai * (omega[i, 1] * nz - omega[i, 2] * ny)
             vy += ai * (omega[i, 2] * nx - omega[i, 0] * nz)
             vz += ai * (omega[i, 0] * ny - omega[i, 1] * nx)
         fx, fy, fz, sx, sy, sz, ef, ed = law_force(
-            delta, nx, ny, nz, vx, vy, vz, shear[c, 0], shear[c, 1], shear[c, 2],
+            delta, nx, ny, nz, vx, vy, vz, un, shear[c, 0], shear[c, 1], shear[c, 2],
             ri, mass[i], P, dt)
         shear[c, 0] = sx
         shear[c, 1] = sy

@@ -39,6 +39,20 @@ def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos,
     return dmax, total
 
 
+@kernel(parallel=True)
+def predict_velocity(vel, force, inv_mass, flags, dt, out):
+    """The velocity at the end of the step predicted from the last forces, after the drift:
+    ``out`` = v + dt/2 F/m for the free grains, v for those of prescribed motion [m/s]."""
+    h = 0.5 * dt
+    for i in prange(vel.shape[0]):
+        if flags[i] & FIXED:
+            for k in range(3):
+                out[i, k] = vel[i, k]
+        else:
+            for k in range(3):
+                out[i, k] = vel[i, k] + h * force[i, k] * inv_mass[i]
+
+
 @kernel()
 def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
     """Power delivered to the free grains by grains of prescribed motion (indices ``fixed``),

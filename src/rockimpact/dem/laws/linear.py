@@ -36,11 +36,12 @@ KAPPA = 1  #: K_n/D [Pa]; > 0 selects k_n = 4 kappa R*
 KT_RATIO = 2  #: k_t / k_n [-]
 MU = 3  #: Coulomb friction coefficient [-]
 ZETA = 4  #: damping ratio zeta of both dashpots [-]
-N_PARAMETERS = 5
+SECOND_ORDER = 5  #: 1: the second-order normal dashpot, 0: the half-step one
+N_PARAMETERS = 6
 
 
 @numba.njit(inline="always", **DEM_OPTIONS)
-def linear_force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz, r_eff, m_eff, P, dt):
+def linear_force(delta, nx, ny, nz, vx, vy, vz, un, sx, sy, sz, r_eff, m_eff, P, dt):
     """One contact of overlap ``delta`` > 0 [m] (the law's :attr:`ContactLaw.force`)."""
     if P[KAPPA] > 0.0:
         kn = 4.0 * P[KAPPA] * r_eff
@@ -53,8 +54,9 @@ def linear_force(delta, nx, ny, nz, vx, vy, vz, sx, sy, sz, r_eff, m_eff, P, dt)
     else:
         cn = 0.0
         ct = 0.0
-    return spring_dashpot_slider(kn * delta, kt, cn, ct, P[MU], nx, ny, nz, vx, vy, vz,
-                                 sx, sy, sz, dt)
+    f_el = kn * delta if delta > 0.0 else 0.0
+    return spring_dashpot_slider(f_el, delta, un, kt, cn, 0.0, ct, P[MU], nx, ny, nz,
+                                 vx, vy, vz, sx, sy, sz, dt, P[SECOND_ORDER] > 0.0)
 
 
 @numba.njit(inline="always", **DEM_OPTIONS)
@@ -70,13 +72,14 @@ def _stiffness(r_eff, P):
     return 4.0 * P[KAPPA] * r_eff if P[KAPPA] > 0 else np.full_like(r_eff, P[KN])
 
 
-def linear_force_reference(delta, n, v, s, r_eff, m_eff, P, dt):
+def linear_force_reference(delta, n, v, un, s, r_eff, m_eff, P, dt):
     """NumPy twin of :func:`linear_force`, vectorised over contacts."""
     kn = _stiffness(r_eff, P)
     kt = P[KT_RATIO] * kn
     cn = 2.0 * P[ZETA] * np.sqrt(kn * m_eff)
     ct = 2.0 * P[ZETA] * np.sqrt(kt * m_eff)
-    return spring_dashpot_slider_reference(kn * delta, kt, cn, ct, P[MU], n, v, s, dt)
+    return spring_dashpot_slider_reference(kn * np.maximum(delta, 0.0), delta, un, kt, cn,
+                                           0.0, ct, P[MU], n, v, s, dt, P[SECOND_ORDER] > 0)
 
 
 def linear_energy_reference(delta, s, r_eff, P):
@@ -100,6 +103,28 @@ def damping_ratio(restitution: float) -> float:
 def restitution_from_damping(zeta: float) -> float:
     """e = exp(-pi zeta / sqrt(1 - zeta^2)) for zeta < 1 [-]."""
     return math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2))
+
+
+#: The normal dashpots a law offers (:mod:`.slider`): second order (the default), or the
+#: half-step one (first order, more stable: a device's, a pluviation's).
+DASHPOTS = ("second-order", "half-step")
+
+
+def check_dashpot(dashpot: str) -> None:
+    if dashpot not in DASHPOTS:
+        raise ParameterError(f"dashpot must be one of {list(DASHPOTS)}, got {dashpot!r}")
+
+
+def dashpot_stability(zeta: float, dashpot: str = "second-order") -> float:
+    """The fraction of the undamped stable step [-] that a contact of damping ratio
+    ``zeta`` keeps: sqrt(1 + 4 zeta^2) - 2 zeta under the slider's second-order dashpot,
+    sqrt(1 + zeta^2) - zeta (Belytschko) under the half-step one. For the second-order one
+    the step's amplification matrix (state x, v, F) has the characteristic polynomial
+    -lam^3 + lam^2 (2 - w^2 - 3 w zeta) + lam (4 w zeta - 1) - w zeta, w = omega dt, whose
+    root lam = -1 lies at w = 2 (sqrt(1 + 4 zeta^2) - 2 zeta) (tests/test_contact_laws.py
+    runs both sides of it, for both dashpots)."""
+    k = 2.0 if dashpot == "second-order" else 1.0
+    return math.sqrt(1.0 + k * k * zeta * zeta) - k * zeta
 
 
 def check_restitution(restitution: float) -> None:
@@ -127,6 +152,10 @@ class LinearCoulomb(ContactLaw):
         Coulomb coefficient mu [-] (the paper: 0.35).
     restitution : float
         Normal restitution e set by dashpots, 1 for none (the paper's choice) [-].
+    dashpot : {"second-order", "half-step"}
+        The normal dashpot's scheme (:mod:`.slider`): second order (e within 0.5 % at the
+        default step), or the half-step one, first order but more stable and cheaper, for
+        dashpots that are only a device.
     """
 
     kn: float | None = None
@@ -134,6 +163,7 @@ class LinearCoulomb(ContactLaw):
     kt_ratio: float = constants.KT_RATIO
     friction: float = constants.FRICTION
     restitution: float = 1.0
+    dashpot: str = "second-order"
 
     force = staticmethod(linear_force)
     force_reference = staticmethod(linear_force_reference)
@@ -150,6 +180,7 @@ class LinearCoulomb(ContactLaw):
         check_nonnegative("kt_ratio", self.kt_ratio, "-")
         check_nonnegative("friction", self.friction, "-")
         check_restitution(self.restitution)
+        check_dashpot(self.dashpot)
 
     @property
     def damping(self) -> float:
@@ -169,6 +200,7 @@ class LinearCoulomb(ContactLaw):
         P[KT_RATIO] = self.kt_ratio
         P[MU] = self.friction
         P[ZETA] = self.damping
+        P[SECOND_ORDER] = float(self.dashpot == "second-order")
         return P
 
     def needs_effective_radius(self) -> bool:
@@ -177,17 +209,29 @@ class LinearCoulomb(ContactLaw):
     def needs_effective_mass(self) -> bool:
         return self.restitution < 1.0
 
+    def has_dashpots(self) -> bool:
+        """Second-order dashpots, which read the predicted velocities."""
+        return self.restitution < 1.0 and self.dashpot == "second-order"
+
+    def damps_near_touch(self) -> bool:
+        """With second-order dashpots, contacts within half a step of touching get their
+        impulse (:mod:`.slider`)."""
+        return self.has_dashpots()
+
     def critical_time_step(self, radius_min: float, mass_min: float) -> float:
-        """t_crit = sqrt(m_min / k_n,max) [s], k_n,max the stiffest contact of the lightest
-        grain (against a rigid wall in the scaled rule).
+        """t_crit = sqrt(m_min / k_n,max) (sqrt(1 + 4 zeta^2) - 2 zeta) [s], k_n,max the
+        stiffest contact of the lightest grain (against a rigid wall in the scaled rule);
+        the factor is the dashpots' (:func:`dashpot_stability`).
 
         Time steps are chosen as a fraction of it (dem_performance.md: 0.1-0.2; a single
         undamped contact is stable up to 2 sqrt(m*/k), i.e. 1.41 t_crit for a grain pair);
         ``benchmarks/dem_stability.py`` measures where a dense bed breaks.
         """
         k = float(self.normal_stiffness(radius_min))
-        return math.sqrt(mass_min / k)
+        return math.sqrt(mass_min / k) * dashpot_stability(self.damping, self.dashpot)
 
     def __str__(self) -> str:
         k = f"kn={self.kn:g} N/m" if self.kn is not None else f"kn/D={self.kn_over_d:g} Pa"
-        return f"LinearCoulomb({k}, kt/kn={self.kt_ratio:g}, mu={self.friction:g}, e={self.restitution:g})"
+        dashpot = "" if self.dashpot == "second-order" else f", {self.dashpot} dashpot"
+        return (f"LinearCoulomb({k}, kt/kn={self.kt_ratio:g}, mu={self.friction:g}, "
+                f"e={self.restitution:g}{dashpot})")

@@ -5,20 +5,52 @@ into the law's force) and :func:`spring_dashpot_slider_reference` (its NumPy twi
 rest.
 
 Notation (docs/notation.rst): n unit normal from the grain to its partner, v relative
-velocity of the grain's contact point [m/s], v_n = v.n, t = v - v_n n, s tangential spring
-displacement [m]::
+velocity of the grain's contact point at the half step [m/s], v_n = v.n, t = v - v_n n,
+s tangential spring displacement [m], u the approach speed predicted at the end of the
+step [m/s] (below)::
 
-    f_n = f_el + c_n v_n                                     (compression > 0)
+    f_n = f_el + f_d(u)                                      (compression > 0)
     s  <- rotate s into the tangent plane, s += t dt
     F_t = -k_t s - c_t t   while |F_t| <= mu max(f_n, 0)      (sticking)
     F_t = -k_t s, |F_t| = mu max(f_n, 0)                     (sliding: the spring follows the cap)
 
-The dashpot is not clipped: it may pull briefly as a contact ends (as in LAMMPS
-gran/hooke), which is what the analytic restitution e(zeta) assumes. Friction dissipation of
-a slipping step is the work of the mean spring force on the tangential displacement less
-the spring's energy gain, k_t/2 (s_0 + s_1).t dt - k_t/2 (s_1.s_1 - s_0.s_0), zero for a
-sticking step: it is the slider's share of the trapezoidal work of velocity Verlet, so the
-ledger closes. Damping dissipation is c v^2 dt per dashpot.
+**The normal dashpot is second order** (:func:`dashpot_force`). Velocity Verlet evaluates
+the force at t + dt, where only the half-step velocity v(t + dt/2) is known; a dashpot
+fed with it lags by half a step, first order in dt: at the default step the rebound of a
+collision set to e = 0.2 was 2-8 % off, scattered with the phase of the approach
+(docs/dem.rst, damped contacts). Two changes make it second order:
+
+1. it is fed the end-of-step velocity predicted from the last forces,
+   v(t + dt) ~ v(t + dt/2) + dt/2 F(t)/m for each body (the integrator's prediction;
+   zero in a static bed, as it must be). The price is stability: for the linear law the
+   step's amplification matrix reaches eigenvalue -1 at
+   omega dt = 2 (sqrt(1 + 4 zeta^2) - 2 zeta) (0.88 for e = 0.2, 1.32 for e = 0.5, against
+   2 undamped), so the laws' critical step carries that factor (docs/dem.rst);
+2. its impulse over the step is that of c_n(delta) over the change of the overlap, the
+   overlap clipped at zero: f_d dt = G(delta + u dt/2) - G(delta - u dt/2),
+   G(x) = integral of c_n from 0 to max(x, 0). Inside a contact f_d = c_n u to second
+   order; in the step a contact begins or ends only the part of the step it lasts counts,
+   and contacts within half a step of touching (delta <= 0,
+   :meth:`~rockimpact.roles.ContactLaw.damps_near_touch`) get that impulse alone (no
+   spring, no friction). Without this, the contact's first and last steps alone gave a
+   scatter of +-9 % in e = 0.2 with the phase of the approach.
+
+With both, e(zeta) is within 0.5 % at the default step for e = 0.2-0.9, linear and Hertz
+(tests/test_contact_laws.py). Where dashpots are only a device (a pluviation, a settling),
+a law's ``dashpot="half-step"`` keeps the half-step dashpot: first order, but stable up to
+Belytschko's omega dt = 2 (sqrt(1 + zeta^2) - zeta) (1.62 against 1.32 at e = 0.5) and
+cheaper per step (no prediction, no contacts about to touch). The dashpot is not clipped:
+it may pull briefly as a contact ends (as in LAMMPS gran/hooke), which is what the analytic
+restitution e(zeta) assumes. The tangential dashpot keeps the half-step velocity (first
+order; it damps sticking contacts only).
+
+Friction dissipation of a slipping step is the work of the mean spring force on the
+tangential displacement less the spring's energy gain,
+k_t/2 (s_0 + s_1).t dt - k_t/2 (s_1.s_1 - s_0.s_0), zero for a sticking step: it is the
+slider's share of the trapezoidal work of velocity Verlet, so the ledger closes. Damping
+dissipation is f_d u dt for the normal dashpot (its work on the end-of-step velocity:
+second order, 0.6 % of a collision's energy at e = 0.2) and c_t t.t dt for the tangential
+one.
 """
 
 from __future__ import annotations
@@ -32,19 +64,54 @@ from ...jit import DEM_OPTIONS
 
 
 @numba.njit(inline="always", **DEM_OPTIONS)
-def spring_dashpot_slider(f_el, kt, cn, ct, mu, nx, ny, nz, vx, vy, vz, sx, sy, sz, dt):
-    """One contact from its normal elastic force ``f_el`` [N], tangential stiffness ``kt``
-    [N/m], dashpots ``cn``, ``ct`` [N s/m] and friction ``mu`` [-].
+def dashpot_force(u, delta, coef, q, dt, windowed):
+    """The normal dashpot's force f_d [N] (compression > 0) for a dashpot
+    c_n(delta) = ``coef`` delta^``q`` [N s/m] (module docstring)::
+
+        f_d = (G(delta + u dt/2) - G(delta - u dt/2)) / dt,   G(x) = coef max(x, 0)^(1+q) / (1+q)
+
+    from the approach speed ``u`` [m/s] (predicted at the end of the step) and the overlap
+    ``delta`` [m]; c_n(delta) u when not ``windowed`` (the half-step dashpot) or when
+    ``dt`` = 0 (forces only)."""
+    if coef <= 0.0:
+        return 0.0
+    h = 0.5 * dt
+    if dt == 0.0 or not windowed:
+        if delta <= 0.0:
+            return 0.0
+        return (coef if q == 0.0 else coef * delta**q) * u
+    ahead = max(delta + u * h, 0.0)
+    behind = max(delta - u * h, 0.0)
+    if q != 0.0:
+        ahead = ahead ** (1.0 + q)
+        behind = behind ** (1.0 + q)
+    return coef * (ahead - behind) / ((1.0 + q) * dt)
+
+
+@numba.njit(inline="always", **DEM_OPTIONS)
+def spring_dashpot_slider(f_el, delta, u, kt, coef, q, ct, mu, nx, ny, nz, vx, vy, vz,
+                          sx, sy, sz, dt, second_order):
+    """One contact from its normal elastic force ``f_el`` [N], overlap ``delta`` [m],
+    predicted end-of-step approach speed ``u`` [m/s], tangential stiffness ``kt`` [N/m],
+    normal dashpot c_n = ``coef`` delta^``q`` [N s/m], tangential dashpot ``ct`` [N s/m]
+    and friction ``mu`` [-]. A contact within half a step of touching (``delta`` <= 0,
+    ``f_el`` = 0) gets the normal dashpot's impulse only. Not ``second_order``: the
+    half-step dashpot, c_n v_n with v the half-step velocity (``u`` unread).
 
     Returns (fx, fy, fz, sx, sy, sz, e_friction, e_damping): the force on the grain [N],
     the new spring [m] and this step's dissipation [J].
     """
     vn = vx * nx + vy * ny + vz * nz
+    if not second_order:
+        u = vn
+    f_d = dashpot_force(u, delta, coef, q, dt, second_order)
+    fn = f_el + f_d
+    e_damp = f_d * u * dt
+    if delta <= 0.0:
+        return -fn * nx, -fn * ny, -fn * nz, 0.0, 0.0, 0.0, 0.0, e_damp
     tx = vx - vn * nx
     ty = vy - vn * ny
     tz = vz - vn * nz
-    fn = f_el + cn * vn
-    e_damp = cn * vn * vn * dt
 
     # keep the spring in the tangent plane, at its old length
     s2 = sx * sx + sy * sy + sz * sz
@@ -98,17 +165,34 @@ def _dot(a, b):
     return np.einsum("ij,ij->i", a, b)
 
 
-def spring_dashpot_slider_reference(f_el, kt, cn, ct, mu, n, v, s, dt):
+def dashpot_force_reference(u, delta, coef, q, dt, windowed):
+    """NumPy twin of :func:`dashpot_force`, over K contacts: f_d (K,) [N]."""
+    coef = np.broadcast_to(coef, np.shape(delta))
+    if dt == 0.0 or not windowed:  # forces only, or the half-step dashpot
+        return np.where(delta > 0.0, coef * np.maximum(delta, 0.0) ** q * u, 0.0)
+    g = [np.maximum(x, 0.0) ** (1.0 + q) for x in (delta + 0.5 * dt * u, delta - 0.5 * dt * u)]
+    return np.where(coef > 0.0, coef * (g[0] - g[1]) / ((1.0 + q) * dt), 0.0)
+
+
+def spring_dashpot_slider_reference(f_el, delta, u, kt, coef, q, ct, mu, n, v, s, dt,
+                                    second_order):
     """NumPy twin of :func:`spring_dashpot_slider`, vectorised over K contacts: ``f_el``,
-    ``kt``, ``cn``, ``ct`` (K,), ``n``, ``v``, ``s`` (K, 3).
+    ``delta``, ``u``, ``kt``, ``coef``, ``ct`` (K,), ``n``, ``v``, ``s`` (K, 3); ``q`` a
+    float. Contacts with ``delta`` <= 0 get the normal dashpot only; not ``second_order``,
+    the half-step dashpot.
 
     Returns the force on the grain (K, 3) [N], the new spring (K, 3) [m], and the friction
     and damping energy of the step summed over the contacts [J].
     """
     vn = _dot(v, n)
+    u = u if second_order else vn
+    f_d = dashpot_force_reference(u, delta, coef, q, dt, second_order)
+    fn = f_el + f_d
+    e_damp = np.sum(f_d * u * dt)
+    apart = delta <= 0.0
+    v = np.where(apart[:, None], vn[:, None] * n, v)  # no tangential motion, no spring
+    s = np.where(apart[:, None], 0.0, s)
     t = v - vn[:, None] * n
-    fn = f_el + cn * vn
-    e_damp = np.sum(cn * vn * vn * dt)
     # the spring turned into the tangent plane at its old length, then stretched by t dt
     s_old = np.linalg.norm(s, axis=1)
     s = s - _dot(s, n)[:, None] * n

@@ -10,14 +10,14 @@ from functools import partial
 from ..kernels import ContactKernels, law_functions
 from . import forces
 from .facets import closest_on_triangle, facet_geometry, hand_over
-from .motion import drift, fixed_power, grain_energies
+from .motion import drift, fixed_power, grain_energies, predict_velocity
 from .search import (
     build_pairs, carry_pair_history, cell_sort, facet_candidates, transpose_pairs,
 )
 
 __all__ = ["build_pairs", "carry_pair_history", "cell_sort", "closest_on_triangle", "drift",
            "facet_candidates", "facet_geometry", "fixed_power", "for_law", "grain_energies",
-           "hand_over", "transpose_pairs"]
+           "hand_over", "predict_velocity", "transpose_pairs"]
 
 
 def for_law(law) -> ContactKernels:

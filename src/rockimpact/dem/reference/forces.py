@@ -16,8 +16,13 @@ def _rows(offsets):
     return np.repeat(np.arange(offsets.shape[0] - 1), np.diff(offsets))
 
 
+def _approach_speed(v, n):
+    """v.n per contact [m/s]."""
+    return np.einsum("ij,ij->i", v, n)
+
+
 def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, active, force,
-                torque, P, dt, rotate, use_r, use_m, *, law_force):
+                torque, P, dt, rotate, use_r, use_m, vel_p, predicted, near, *, law_force):
     """Forces of every listed pair (see the Numba twin); ``use_r``/``use_m`` change nothing
     here (the effective radius and mass are always computed)."""
     n = pos.shape[0]
@@ -31,31 +36,49 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
     pf[~touching] = 0.0
     force[...] = 0.0
     torque[...] = 0.0
+    e_damp_near = 0.0
+    if near:
+        # apart by less than |v_n| dt/2: the dashpot's impulse alone (no spring, no torque)
+        n_all = dx / d[:, None]
+        un = _approach_speed(vel_p[rows] - vel_p[j], n_all)
+        close = ~touching & (rs - d + np.abs(un) * 0.5 * dt > 0)
+        if close.any():
+            a, b = rows[close], j[close]
+            f, _, _, e_damp_near = law_force(rs[close] - d[close], n_all[close],
+                                             np.zeros((a.size, 3)), un[close],
+                                             np.zeros((a.size, 3)),
+                                             radius[a] * radius[b] / rs[close],
+                                             mass[a] * mass[b] / (mass[a] + mass[b]), P, dt)
+            active[close] = 2
+            pf[close, 0:3] = f
+            for k in range(3):
+                force[:, k] = np.bincount(a, f[:, k], minlength=n)
     i, j, dx, d, rs = rows[touching], j[touching], dx[touching], d[touching], rs[touching]
     if i.size == 0:
-        return 0.0, 0.0
+        return 0.0, e_damp_near
     n_hat = dx / d[:, None]
     delta = rs - d
     ai, aj = radius[i] - 0.5 * delta, radius[j] - 0.5 * delta
     v = vel[i] - vel[j]
     if rotate:
         v = v + np.cross(ai[:, None] * omega[i] + aj[:, None] * omega[j], n_hat)
-    f, s, ef, ed = law_force(delta, n_hat, v, shear[touching], radius[i] * radius[j] / rs,
+    un = _approach_speed(vel_p[i] - vel_p[j], n_hat) if predicted else np.zeros(i.size)
+    f, s, ef, ed = law_force(delta, n_hat, v, un, shear[touching], radius[i] * radius[j] / rs,
                              mass[i] * mass[j] / (mass[i] + mass[j]), P, dt)
     shear[touching] = s
     pf[touching, 0:3] = f
     for k in range(3):
-        force[:, k] = np.bincount(i, f[:, k], minlength=n)
+        force[:, k] += np.bincount(i, f[:, k], minlength=n)
     if rotate:
         c = np.cross(n_hat, f)
         pf[touching, 3:6] = aj[:, None] * c
         for k in range(3):
             torque[:, k] = np.bincount(i, ai * c[:, k], minlength=n)
-    return ef, ed
+    return ef, ed + e_damp_near
 
 
 def _plane_contacts(vel, omega, pos, radius, mass, plane_point, plane_normal, plane_shear,
-                    P_rigid, dt, rotate, law_force):
+                    P_rigid, dt, rotate, vel_p, predicted, near, law_force):
     force = np.zeros_like(pos)
     torque = np.zeros_like(pos)
     e_fric = e_damp = 0.0
@@ -64,6 +87,17 @@ def _plane_contacts(vel, omega, pos, radius, mass, plane_point, plane_normal, pl
         delta = radius - dist
         touching = delta > 0
         plane_shear[~touching, w] = 0.0
+        if near:
+            # about to touch or just apart: the dashpot's impulse only
+            un = -(vel_p @ plane_normal[w])
+            close = ~touching & (delta + np.abs(un) * 0.5 * dt > 0)
+            if close.any():
+                n = np.broadcast_to(-plane_normal[w], (int(close.sum()), 3))
+                zero = np.zeros((n.shape[0], 3))
+                f, _, _, ed = law_force(delta[close], n, zero, un[close], zero, radius[close],
+                                        mass[close], P_rigid, dt)
+                force[close] += f
+                e_damp += ed
         if not touching.any():
             continue
         n = np.broadcast_to(-plane_normal[w], (int(touching.sum()), 3))
@@ -71,8 +105,9 @@ def _plane_contacts(vel, omega, pos, radius, mass, plane_point, plane_normal, pl
         v = vel[touching].copy()
         if rotate:
             v += a[:, None] * np.cross(omega[touching], n)
-        f, s, ef, ed = law_force(delta[touching], n, v, plane_shear[touching, w],
-                               radius[touching], mass[touching], P_rigid, dt)
+        un = -(vel_p[touching] @ plane_normal[w]) if predicted else np.zeros(a.size)
+        f, s, ef, ed = law_force(delta[touching], n, v, un, plane_shear[touching, w],
+                                 radius[touching], mass[touching], P_rigid, dt)
         plane_shear[touching, w] = s
         force[touching] += f
         if rotate:
@@ -84,7 +119,8 @@ def _plane_contacts(vel, omega, pos, radius, mass, plane_point, plane_normal, pl
 
 def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, force, torque,
                 t_offsets, t_pairs, pf, plane_point, plane_normal, plane_shear,
-                P_rigid, ext_force, ext_torque, has_ext, gravity, dt, rotate, *, law_force):
+                P_rigid, ext_force, ext_torque, has_ext, gravity, dt, rotate, vel_p, predicted,
+                near, *, law_force):
     """Resultants (pairs' partner share, planes, external loads, gravity) and the second
     half-kick (see the Numba twin)."""
     n = pos.shape[0]
@@ -98,7 +134,7 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
             t[:, k] += np.bincount(j, pf[:, 3 + k], minlength=n)
     fw, tw, e_fric, e_damp = _plane_contacts(vel, omega, pos, radius, mass, plane_point,
                                              plane_normal, plane_shear, P_rigid, dt, rotate,
-                                             law_force)
+                                             vel_p, predicted, near, law_force)
     f += fw
     t += tw
     if has_ext:
@@ -116,7 +152,8 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
 
 
 def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomega, b_radius,
-                 b_mass, P, dt, ext_force, ext_torque, rotate, out, *, law_force):
+                 b_mass, P, dt, ext_force, ext_torque, rotate, out, vel_p, bvel_p, predicted,
+                 near, *, law_force):
     """Contacts of the spherical block with its candidate grains (see the Numba twin)."""
     out[:] = 0.0
     dx = bpos[None, :] - pos[grains]
@@ -124,8 +161,23 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
     rs = radius[grains] + b_radius
     touching = d < rs
     shear[~touching] = 0.0
+    e_damp_near = 0.0
+    if near:
+        # apart by less than |v_n| dt/2: the dashpot's impulse alone (no torque)
+        n_all = dx / d[:, None]
+        un = _approach_speed(vel_p[grains] - bvel_p[None, :], n_all)
+        close = ~touching & (rs - d + np.abs(un) * 0.5 * dt > 0)
+        if close.any():
+            g = grains[close]
+            f, _, _, e_damp_near = law_force(rs[close] - d[close], n_all[close],
+                                             np.zeros((g.size, 3)), un[close],
+                                             np.zeros((g.size, 3)),
+                                             radius[g] * b_radius / rs[close],
+                                             mass[g] * b_mass / (mass[g] + b_mass), P, dt)
+            ext_force[g] += f
+            out[0:3] -= f.sum(axis=0)
     if not touching.any():
-        return 0.0, 0.0
+        return 0.0, e_damp_near
     g = grains[touching]
     n = dx[touching] / d[touching, None]
     delta = rs[touching] - d[touching]
@@ -135,20 +187,23 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
     if rotate:
         w = w + ai[:, None] * omega[g]
     v = vel[g] - bvel[None, :] + np.cross(w, n)
-    f, s, ef, ed = law_force(delta, n, v, shear[touching], radius[g] * b_radius / rs[touching],
+    un = (_approach_speed(vel_p[g] - bvel_p[None, :], n) if predicted
+          else np.zeros(g.size))
+    f, s, ef, ed = law_force(delta, n, v, un, shear[touching],
+                             radius[g] * b_radius / rs[touching],
                              mass[g] * b_mass / (mass[g] + b_mass), P, dt)
     shear[touching] = s
     c = np.cross(n, f)
     ext_force[g] += f
     ext_torque[g] += ai[:, None] * c
-    out[0:3] = -f.sum(axis=0)
+    out[0:3] -= f.sum(axis=0)
     out[3:6] = (ab[:, None] * c).sum(axis=0)
-    return ef, ed
+    return ef, ed + e_damp_near
 
 
 def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, vertices,
                  vertex_velocity, triangles, P, dt, ext_force, ext_torque, vertex_force,
-                 rotate, *, law_force):
+                 rotate, vel_p, predicted, *, law_force):
     """Contacts of grains with moving triangle facets (see the Numba twin)."""
     if cand_grain.size == 0:
         return 0.0, 0.0, 0.0
@@ -167,7 +222,8 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
     v = vel[g] - wv
     if rotate:
         v += ai[:, None] * np.cross(omega[g], n)
-    f, s, ef, ed = law_force(delta, n, v, shear[touching], radius[g], mass[g], P, dt)
+    un = _approach_speed(vel_p[g] - wv, n) if predicted else np.zeros(g.size)
+    f, s, ef, ed = law_force(delta, n, v, un, shear[touching], radius[g], mass[g], P, dt)
     shear[touching] = s
     np.add.at(ext_force, g, f)
     np.add.at(ext_torque, g, ai[:, None] * np.cross(n, f))

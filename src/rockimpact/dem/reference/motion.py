@@ -21,6 +21,14 @@ def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos,
     return (float(d2.max()) if d2.size else 0.0), float(d2.sum())
 
 
+def predict_velocity(vel, force, inv_mass, flags, dt, out):
+    """v + dt/2 F/m for the free grains, v for those of prescribed motion, into ``out``
+    [m/s]: the velocity at the end of the step predicted from the last forces."""
+    free = (flags & FIXED) == 0
+    out[...] = vel
+    out[free] += 0.5 * dt * force[free] * inv_mass[free, None]
+
+
 def fixed_power(fixed, force, torque, mass, vel, omega, gravity):
     """Power delivered to the free grains by the grains of prescribed motion [W]."""
     contact = force[fixed] - mass[fixed, None] * gravity

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...coupling.wallzone import WallZoneCoupler
+from ...dem.checks import critical_time_step
 from ...dem.walls import box_planes
 from ...farfield.absorbing import LysmerKuhlemeyer, MassProportionalDamping
 from ...farfield.backends import far_field_backend
@@ -207,9 +208,21 @@ def settling_operations(scene: ImpactScene, material: ElasticMaterial,
 def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
     """Stages iv and v, in the order they apply when stage iii ends."""
     iv = [SwitchToAbsorbing(LysmerKuhlemeyer())] if staged else []
-    iv += [RaiseFriction(scene.friction), SetRestitution(scene.restitution)]
+    iv += [RaiseFriction(scene.friction),
+           SetRestitution(scene.restitution, dashpot=scene.law.dashpot)]
     v = [LaunchBlock(scene.block_radius, scene.block_mass, scene.height, scene.theta0)]
     return iv + v
+
+
+def impact_time_step(scene: ImpactScene, packing, far_field, settling) -> float:
+    """The run's step [s]: ``safety`` of the critical step under the impact's law, whose
+    dashpots (none in the paper) set it, not stage iii's settling ones (half-step
+    dashpots, a device), which would lower it by 0.81
+    (:func:`~rockimpact.dem.laws.linear.dashpot_stability`); capped at the settling law's
+    critical step, which stage iii runs under."""
+    impact, _ = critical_time_step(scene.law, packing, far_field, scene.subcycle)
+    settle_limit, _ = critical_time_step(settling, packing, far_field, scene.subcycle)
+    return min(scene.safety * impact, settle_limit)
 
 
 def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
@@ -235,9 +248,10 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     ff = far_field(scene, material, backend)
     staged = far_field_backend(scene.farfield).geostatic
     settling = scene.law.replace(friction=scene.deposition_friction,
-                                 restitution=SETTLING_RESTITUTION)
+                                 restitution=SETTLING_RESTITUTION, dashpot="half-step")
     sim = Simulation(packing, settling, coupler=WallZoneCoupler(ff, subcycle=scene.subcycle),
-                     safety=scene.safety, backend=backend, max_initial_overlap=0.05)
+                     dt=impact_time_step(scene, packing, ff, settling), backend=backend,
+                     max_initial_overlap=0.05)
     sim.apply(*settling_operations(scene, material, staged))
     stages["equilibrium_seconds"] = _time.perf_counter() - t0
     facts = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
