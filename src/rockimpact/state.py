@@ -206,7 +206,9 @@ class ContactState:
     pair_force : (M, 6) float array
         Per-pair buffer: force on the row grain [N], torque on the partner [N m].
     active : (M,) uint8 array
-        1 where the pair is in contact (its ``pair_force`` is current).
+        1 where the pair is in contact (its ``pair_force`` is current), 2 where it is
+        within half a step of touching and only a second-order dashpot acts
+        (:mod:`rockimpact.dem.laws.slider`), 0 apart.
     t_offsets, t_pairs : int64 arrays
         Transposed index: the pairs whose partner is grain j are
         ``t_pairs[t_offsets[j]:t_offsets[j + 1]]`` (race-free gather).
