@@ -61,30 +61,8 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
             dz = pos[j, 2] - zi
             rs = ri + radius[j]
             d2 = dx * dx + dy * dy + dz * dz
-            if d2 >= rs * rs:
-                if near:
-                    d = math.sqrt(d2)
-                    un = ((vel_p[i, 0] - vel_p[j, 0]) * dx + (vel_p[i, 1] - vel_p[j, 1]) * dy
-                          + (vel_p[i, 2] - vel_p[j, 2]) * dz) / d
-                    if rs - d + abs(un) * h > 0.0:
-                        fx, fy, fz, sx, sy, sz, ef, ed = law_force(
-                            rs - d, dx / d, dy / d, dz / d, 0.0, 0.0, 0.0, un, 0.0, 0.0, 0.0,
-                            ri * radius[j] / rs, mass[i] * mass[j] / (mass[i] + mass[j]), P,
-                            dt)
-                        active[p] = 2
-                        shear[p, 0] = 0.0
-                        shear[p, 1] = 0.0
-                        shear[p, 2] = 0.0
-                        pf[p, 0] = fx
-                        pf[p, 1] = fy
-                        pf[p, 2] = fz
-                        for k in range(3, 6):
-                            pf[p, k] = 0.0
-                        fix += fx
-                        fiy += fy
-                        fiz += fz
-                        e_damp += ed
-                        continue
+            touching = d2 < rs * rs
+            if not (touching or near):
                 if active[p]:
                     # only on separation: a pair that stays apart is not written
                     active[p] = 0
@@ -94,18 +72,32 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
                     shear[p, 1] = 0.0
                     shear[p, 2] = 0.0
                 continue
-            active[p] = 1
             d = math.sqrt(d2)
             inv_d = 1.0 / d
             nx, ny, nz = dx * inv_d, dy * inv_d, dz * inv_d
             delta = rs - d
-            vx = vel[i, 0] - vel[j, 0]
-            vy = vel[i, 1] - vel[j, 1]
-            vz = vel[i, 2] - vel[j, 2]
             un = 0.0
             if predicted:
                 un = ((vel_p[i, 0] - vel_p[j, 0]) * nx + (vel_p[i, 1] - vel_p[j, 1]) * ny
                       + (vel_p[i, 2] - vel_p[j, 2]) * nz)
+            if not touching:
+                if delta + abs(un) * h <= 0.0:
+                    if active[p]:
+                        active[p] = 0
+                        for k in range(6):
+                            pf[p, k] = 0.0
+                        shear[p, 0] = 0.0
+                        shear[p, 1] = 0.0
+                        shear[p, 2] = 0.0
+                    continue
+                # about to touch or just apart: the dashpot's impulse alone, no spring
+                shear[p, 0] = 0.0
+                shear[p, 1] = 0.0
+                shear[p, 2] = 0.0
+            active[p] = 1 if touching else 2
+            vx = vel[i, 0] - vel[j, 0]
+            vy = vel[i, 1] - vel[j, 1]
+            vz = vel[i, 2] - vel[j, 2]
             ai = ri - 0.5 * delta
             aj = radius[j] - 0.5 * delta
             if rotate:
@@ -129,7 +121,7 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
             fix += fx
             fiy += fy
             fiz += fz
-            if rotate:
+            if rotate and touching:
                 # both grains turn the same way: T_i = a_i n x F, T_j = a_j n x F
                 cx = ny * fz - nz * fy
                 cy = nz * fx - nx * fz
@@ -140,6 +132,9 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
                 tix += ai * cx
                 tiy += ai * cy
                 tiz += ai * cz
+            elif not touching:  # a dashpot along the normal: no torque
+                for k in range(3, 6):
+                    pf[p, k] = 0.0
             e_fric += ef
             e_damp += ed
         force[i, 0] = fix
@@ -198,22 +193,16 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
             un = 0.0
             if predicted:
                 un = vel_p[i, 0] * nx + vel_p[i, 1] * ny + vel_p[i, 2] * nz
-            if delta <= 0.0:
+            touching = delta > 0.0
+            if not touching:
                 plane_shear[i, w, 0] = 0.0
                 plane_shear[i, w, 1] = 0.0
                 plane_shear[i, w, 2] = 0.0
-                if near and delta + abs(un) * h > 0.0:
-                    # about to touch or just apart: the dashpot's impulse only
-                    cfx, cfy, cfz, sx, sy, sz, ef, ed = law_force(
-                        delta, nx, ny, nz, 0.0, 0.0, 0.0, un, 0.0, 0.0, 0.0, ri, mass[i],
-                        P_rigid, dt)
-                    fx += cfx
-                    fy += cfy
-                    fz += cfz
-                    e_damp += ed
-                continue
+                # unless about to touch or just apart: then the dashpot's impulse alone
+                if not (near and delta + abs(un) * h > 0.0):
+                    continue
             a = ri - 0.5 * delta
-            if rotate:
+            if rotate and touching:
                 vx += a * (omega[i, 1] * nz - omega[i, 2] * ny)
                 vy += a * (omega[i, 2] * nx - omega[i, 0] * nz)
                 vz += a * (omega[i, 0] * ny - omega[i, 1] * nx)
@@ -226,7 +215,7 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
             fx += cfx
             fy += cfy
             fz += cfz
-            if rotate:
+            if rotate and touching:
                 tx += a * (ny * cfz - nz * cfy)
                 ty += a * (nz * cfx - nx * cfz)
                 tz += a * (nx * cfy - ny * cfx)
@@ -304,20 +293,9 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
         if predicted:
             un = ((vel_p[i, 0] - bvel_p[0]) * nx + (vel_p[i, 1] - bvel_p[1]) * ny
                   + (vel_p[i, 2] - bvel_p[2]) * nz)
-        if delta <= 0.0:
-            if delta + abs(un) * h <= 0.0:
-                continue
-            # about to touch or just apart: the dashpot's impulse only
-            fx, fy, fz, sx, sy, sz, ef, ed = law_force(
-                delta, nx, ny, nz, 0.0, 0.0, 0.0, un, 0.0, 0.0, 0.0,
-                radius[i] * b_radius / rs, mass[i] * b_mass / (mass[i] + b_mass), P, dt)
-            ext_force[i, 0] += fx
-            ext_force[i, 1] += fy
-            ext_force[i, 2] += fz
-            fbx -= fx
-            fby -= fy
-            fbz -= fz
-            e_damp += ed
+        touching = delta > 0.0
+        # apart: only if about to touch or just apart, for the dashpot's impulse alone
+        if not touching and delta + abs(un) * h <= 0.0:
             continue
         ai = radius[i] - 0.5 * delta
         ab = b_radius - 0.5 * delta
@@ -339,21 +317,22 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
         shear[c, 0] = sx
         shear[c, 1] = sy
         shear[c, 2] = sz
-        cx = ny * fz - nz * fy
-        cy = nz * fx - nx * fz
-        cz = nx * fy - ny * fx
         ext_force[i, 0] += fx
         ext_force[i, 1] += fy
         ext_force[i, 2] += fz
-        ext_torque[i, 0] += ai * cx
-        ext_torque[i, 1] += ai * cy
-        ext_torque[i, 2] += ai * cz
         fbx -= fx
         fby -= fy
         fbz -= fz
-        tbx += ab * cx
-        tby += ab * cy
-        tbz += ab * cz
+        if touching:  # (a dashpot alone acts along the normal: no torque)
+            cx = ny * fz - nz * fy
+            cy = nz * fx - nx * fz
+            cz = nx * fy - ny * fx
+            ext_torque[i, 0] += ai * cx
+            ext_torque[i, 1] += ai * cy
+            ext_torque[i, 2] += ai * cz
+            tbx += ab * cx
+            tby += ab * cy
+            tbz += ab * cz
         e_fric += ef
         e_damp += ed
     out[0] = fbx
