@@ -97,7 +97,7 @@ class ContactLaw(ABC):
 
     def damps_near_touch(self) -> bool:
         """Whether the kernels also call ``force`` for contacts within half a step of
-        touching, with ``delta`` <= 0 (-|v_n| dt/2 < delta), for the dashpot's impulse over
+        touching, with ``delta`` <= 0 (``-|v_n| dt/2 < delta``), for the dashpot's impulse over
         the part of the step the contact lasts (``spring_dashpot_slider`` does it: no
         spring, no friction). A law with dashpots built on the slider says yes; one that
         cannot take ``delta`` <= 0 keeps the default."""

@@ -33,10 +33,9 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
     with ``active`` = 1, as :mod:`rockimpact.dem.neighbours` ensures at a rebuild). The
     dashpots read the approach speeds of the velocities ``vel_p`` predicted at the end of
     the step if ``predicted`` (else 0 is passed; :mod:`rockimpact.dem.laws.slider`). With
-    ``near`` (the law's
-    :meth:`~rockimpact.roles.ContactLaw.damps_near_touch`), a pair apart by less than
-    |u_n| dt/2 gets the dashpot's force, ``active[p]`` = 2 and no spring. The
-    row grain's share is summed here into ``force``/``torque`` (overwritten);
+    ``near`` (the law's :meth:`~rockimpact.roles.ContactLaw.damps_near_touch`), a pair
+    apart by less than ``|u_n| dt/2`` gets the dashpot's force, ``active[p]`` = 2 and no
+    spring. The row grain's share is summed here into ``force``/``torque`` (overwritten);
     :func:`gather_kick` adds the partners' share. ``use_r`` and ``use_m`` say whether the
     law reads the effective radius and mass (otherwise 0 is passed: they cost a division).
     Returns (friction, damping) energy of the step [J].
@@ -260,9 +259,8 @@ def block_forces(pos, vel, omega, radius, mass, grains, shear, bpos, bvel, bomeg
     once, so the writes are race-free); writes the block's resultant force and torque into
     ``out[0:3]``, ``out[3:6]``. The dashpots read the grains' and the block's predicted
     velocities ``vel_p``, ``bvel_p`` if ``predicted``; with ``near``, a grain apart by less
-    than |u_n| dt/2
-    gets the dashpot's force (:func:`pair_forces`). Returns (friction, damping) energy of
-    the step [J].
+    than ``|u_n| dt/2`` gets the dashpot's force (:func:`pair_forces`). Returns (friction,
+    damping) energy of the step [J].
     """
     h = 0.5 * dt
     fbx = 0.0
