@@ -107,13 +107,12 @@ class PlateRecorder(Recorder):
 
 
 # stage iii lasts long enough for the plate, loaded by the stratum's weight at once, to
-# settle: fourteen of its periods, 2 pi sqrt((M + the grains' mass) / k) = 14 ms in the
-# smoke scene (its spring then holds the load within 1.2 %; 2.5 % after 0.1 s, 1.7 % after
-# 0.15 s: the grains' second-order dashpots damp its oscillation less than the half-step
-# ones did, which held it within 0.7 % after 0.1 s)
+# settle: the spring's load and the grains' push on the floor, apart by 2.1 % after 0.1 s,
+# 3.3 % after 0.15 s, 2.1 % after 0.2 s, 0.9 % after 0.25 s and 0.07-0.5 % after 0.3-0.4 s
+# in the smoke scene (the stratum's own slow oscillation on the plate)
 if SMOKE:
     scene = impact.ImpactScene(height=1.0, block_radius=0.2, block_mass=60.0, dem_width=1.0,
-                               dem_depth=0.5, thickness=0.5, equilibrium_time=0.2,
+                               dem_depth=0.5, thickness=0.5, equilibrium_time=0.25,
                                max_time=0.03, farfield="spring")
 else:
     scene = impact.ImpactScene.from_dict({"farfield": "spring", "equilibrium_time": 0.08},
