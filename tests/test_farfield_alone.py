@@ -251,7 +251,7 @@ def test_threads_never_change_the_far_field_and_workers_share_the_cores():
 def test_the_eigenvalue_solve_is_skipped_where_the_grains_set_the_step(monkeypatch):
     """The exact stable step costs a global eigenvalue solve; where the element bound is
     already above the grains' step it is never computed, and the step is the grains'."""
-    from rockimpact.dem.checks import critical_time_step
+    from rockimpact.dem.checks import FAR_FIELD_MARGIN, critical_time_step
     from rockimpact.dem.laws.linear import LinearCoulomb
     from rockimpact.state import ParticleState
 
@@ -263,4 +263,4 @@ def test_the_eigenvalue_solve_is_skipped_where_the_grains_set_the_step(monkeypat
     assert critical_time_step(law, grains, ff) == (grain_step, "lightest grain")
     monkeypatch.undo()
     dt, reason = critical_time_step(law, grains, ff, subcycle=10**6)
-    assert (dt, reason) == (ff.stable_time_step() / 10**6, "far field")
+    assert (dt, reason) == (FAR_FIELD_MARGIN * ff.stable_time_step() / 10**6, "far field")

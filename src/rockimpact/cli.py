@@ -606,13 +606,17 @@ def main(argv=None) -> int:
     b.add_argument("rest", nargs=argparse.REMAINDER)
     b.set_defaults(func=_bench)
     args = ap.parse_args(argv)
-    from .errors import ParameterError
+    from .errors import ParameterError, UnstableRunError
 
     try:
         return args.func(args)
     except ParameterError as err:
         print(f"rockimpact {args.command}: {err}", file=sys.stderr)
         return 2
+    except UnstableRunError as err:  # its result is not written
+        print(f"rockimpact {args.command}: the run went unstable: {err}; no result written",
+              file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -21,9 +21,19 @@ class ConvergenceError(RockImpactError, ArithmeticError):
     """An implicit update that did not converge; the message names the step and the state."""
 
 
-class NonFiniteError(RockImpactError, FloatingPointError):
+class UnstableRunError(RockImpactError, ArithmeticError):
+    """A run that went unstable; the message names the step, the component and the
+    quantity (its result is not written)."""
+
+
+class NonFiniteError(UnstableRunError, FloatingPointError):
     """A run produced a NaN or an infinity; the message names the step, the body and the
     quantity."""
+
+
+class EnergyGrowthError(UnstableRunError):
+    """A run whose energy ledger gained more than its guard allows
+    (:class:`~rockimpact.measure.guard.EnergyGuard`): finite, but unstable."""
 
 
 def check_positive(name: str, value, unit: str) -> None:

@@ -11,14 +11,14 @@ import numpy as np
 
 from . import constants
 from .coupling.energy import CoupledEnergy
-from .dem.checks import check_initial_overlap, critical_time_step, time_step
+from .dem.checks import check_initial_overlap, time_step, time_step_limits
 from .dem.integrator import VelocityVerlet
 from .dem.interactions import BACKENDS, ContactForces
 from .dem.laws import LinearCoulomb
 from .dem.ledger import EnergyBudget, GrainLedger
 from .dem.neighbours import NeighbourList
 from .dem.walls import FacetWall, Plane
-from .errors import ParameterError, check_positive
+from .errors import ParameterError, TimeStepError, check_positive
 from .flags import NO_ROTATION
 from .progress import ProgressBar
 from .roles import ContactLaw, Coupler, FarField, FarFieldEnergy, NodalLoads, Operation, Recorder
@@ -214,10 +214,12 @@ class Simulation:
         self.integrator = VelocityVerlet(self._gravity, backend)
         self.refresh()
 
-        self.dt_critical, self._critical_reason = critical_time_step(
-            law, particles, self.farfield, self.coupler.subcycle if self.coupler else 1)
-        self.dt = time_step(dt, safety, self.dt_critical, self._critical_reason,
-                            allow_supercritical)
+        #: Whether ``dt`` may exceed the critical step (stability studies)
+        self.allow_supercritical = bool(allow_supercritical)
+        self._dt = None
+        self._update_critical(law, block)
+        self._dt = time_step(dt, safety, self.dt_critical, self.dt_critical_component,
+                             self.allow_supercritical)
 
         n = len(particles)
         mean_d = 2.0 * float(particles.radius.mean()) if n else 0.1
@@ -279,12 +281,42 @@ class Simulation:
 
     @law.setter
     def law(self, law: ContactLaw) -> None:
+        self._update_critical(law, self.block, f"the law {law}")
         self.forces.law = law
+
+    @property
+    def dt(self) -> float:
+        """The time step [s]; a new one above :attr:`dt_critical` raises
+        :class:`TimeStepError` unless :attr:`allow_supercritical`."""
+        return self._dt
+
+    @dt.setter
+    def dt(self, dt: float) -> None:
+        self._dt = time_step(dt, 1.0, self.dt_critical, self.dt_critical_component,
+                             self.allow_supercritical)
+
+    def _update_critical(self, law: ContactLaw, block: BlockState | None,
+                         change: str = "") -> None:
+        """Set :attr:`time_step_limits` and :attr:`dt_critical` for ``law`` and ``block``;
+        if the step now exceeds the critical one, refuse the ``change`` (nothing is set)."""
+        limits = time_step_limits(law, self.particles, block, self.farfield,
+                                  self.coupler.subcycle if self.coupler else 1)
+        reason = min(limits, key=limits.get)
+        if self._dt is not None and self._dt > limits[reason] and not self.allow_supercritical:
+            raise TimeStepError(f"{change} lowers the critical time step to "
+                                f"{limits[reason]:.4g} s ({reason}), below the step "
+                                f"dt = {self._dt:.4g} s; lower dt first")
+        #: The critical step of each component [s] (:func:`~.dem.checks.time_step_limits`)
+        self.time_step_limits = limits
+        #: The smallest of them [s], and whose it is
+        self.dt_critical, self.dt_critical_component = limits[reason], reason
 
     def add_block(self, block: BlockState, max_initial_overlap: float = 0.05) -> None:
         """Create the block in a running scene (the grains keep their contact history)."""
         if self.block is not None:
             raise ParameterError("this simulation already has a block")
+        self._update_critical(self.law, block, f"the block (R = {block.radius:g} m, "
+                                               f"{block.mass:g} kg)")
         before = self.energy().balance if self.ledger.start is not None else 0.0
         self.block = block
         self.forces.add_external(len(self.particles))
@@ -475,6 +507,8 @@ class Simulation:
             "dt": self.dt,
             "dt_critical": self.dt_critical,
             "dt_over_critical": self.dt / self.dt_critical,
+            "dt_critical_component": self.dt_critical_component,
+            "time_step_limits": dict(self.time_step_limits),
             "skin": self.skin,
             "law": str(self.law),
             "backend": self.backend,

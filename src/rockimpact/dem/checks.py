@@ -3,32 +3,95 @@ overlaps of the starting state. Each error names the quantity, its value and its
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import ParameterError, TimeStepError, check_positive
 from .reference.facets import facet_geometry
 
 
-def critical_time_step(law, particles, far_field=None, subcycle: int = 1) -> tuple[float, str]:
-    """The smallest of the contact law's critical step for the lightest grain and the far
-    field's stable step over its ``subcycle`` (it steps k dt at a time) [s], and which it is."""
+#: The densest packing of equal discs on a surface (hexagonal), pi / (2 sqrt 3) [-]: the
+#: bound on the grains' shadows that can cover a surface at once
+DISC_PACKING = math.pi / (2.0 * math.sqrt(3.0))
+
+
+#: The fraction of the far field's stable step that the coupled step may reach [-]: the
+#: grains on its interface add their springs to its nodes (``benchmarks/impact_stability.py``:
+#: a demo impact subcycled to the far field's step closed its ledger within 5 % up to 0.92
+#: of that step and broke at 1.0 on the paper's far field, at 1.2 on a 1 GPa one)
+FAR_FIELD_MARGIN = 0.8
+
+
+def contact_stiffness(law, r_eff: float, m_eff: float) -> float:
+    """The stiffness [N/m] that the law's critical step implies for a contact of effective
+    radius ``r_eff`` [m] and effective mass ``m_eff`` [kg]: m* / t_c(r*, m*)^2 (exactly
+    k_n for the linear law without dashpots; Hertz's Rayleigh time gives the stiffness of a
+    typical overlap)."""
+    return m_eff / law.critical_time_step(r_eff, m_eff) ** 2
+
+
+def time_step_limits(law, particles, block=None, far_field=None,
+                     subcycle: int = 1) -> dict[str, float]:
+    """The critical step of each component that can set it [s], by name.
+
+    ``"lightest grain"``
+        The law's t_c for the lightest grain against a rigid wall, the stiffest contact it
+        has (planes, facet walls, the far field's interface; a grain pair is as stiff per
+        unit of effective mass).
+    ``"block and lightest grain"``
+        The pair's t_c(R*, m*), R* = rR/(r + R), m* = mM/(m + M): a light block.
+    ``"block on its grains"``
+        sqrt(M / K), K the stiffness of every grain that can touch the block's hemisphere
+        facing the motion: their shadows on it, of solid angle pi (r/(R + r))^2 each,
+        cover at most :data:`DISC_PACKING` of its 2 pi (each at its full normal stiffness,
+        which also bounds a whole sphere of contacts with k_t/k_n <= 1/4). Evaluated at the
+        smallest grain, where the stiffness per shadow is largest for a stiffness that grows
+        more slowly than r^2 (linear: 4 (K_n/D) R*; Hertz).
+    ``"far field"``
+        :data:`FAR_FIELD_MARGIN` of its stable step over its ``subcycle`` (it steps k dt
+        at a time): of the exact one where it may set the step, else of its cheap lower
+        bound. The grains' contacts on its interface stiffen its nodes a little: a
+        subcycled impact broke at 1.0-1.2 of the far field's own stable step.
+
+    The grains' rows follow the laws' convention (t_c = 1/omega of one contact, half its
+    stable step: the margin a dense bed needs, ``benchmarks/dem_stability.py``); the far
+    field's keeps the smaller margin above. ``benchmarks/impact_stability.py`` measures how
+    far past each a coupled impact stays stable."""
     p = particles
-    candidates = []
+    limits = {}
     if len(p):
-        i = int(np.argmin(p.mass))
-        candidates.append((law.critical_time_step(float(p.radius[i]), float(p.mass[i])),
-                           "lightest grain"))
+        light = int(np.argmin(p.mass))
+        r, m = float(p.radius[light]), float(p.mass[light])
+        limits["lightest grain"] = law.critical_time_step(r, m)
+        small = int(np.argmin(p.radius))
+        r_small, m_small = float(p.radius[small]), float(p.mass[small])
+        if block is not None:
+            big_r, big_m = float(block.radius), float(block.mass)
+            limits["block and lightest grain"] = law.critical_time_step(
+                r * big_r / (r + big_r), m * big_m / (m + big_m))
+            k = contact_stiffness(law, r_small * big_r / (r_small + big_r),
+                                  m_small * big_m / (m_small + big_m))
+            grains = 2.0 * DISC_PACKING * ((big_r + r_small) / r_small) ** 2
+            limits["block on its grains"] = math.sqrt(big_m / (grains * k))
     if far_field is not None:
         # the exact step costs a global eigenvalue solve: skip it where the cheap bound
         # shows that the far field cannot set the step
-        bound = far_field.stable_time_step_bound() / subcycle
-        if not candidates or bound < candidates[0][0]:
-            bound = far_field.stable_time_step() / subcycle
-        candidates.append((bound, "far field"))
-    if not candidates:
+        step = far_field.stable_time_step_bound()
+        if not limits or FAR_FIELD_MARGIN * step / subcycle < min(limits.values()):
+            step = far_field.stable_time_step()
+        limits["far field"] = FAR_FIELD_MARGIN * step / subcycle
+    if not limits:
         raise ParameterError("a simulation needs grains or a far field")
-    dt, reason = min(candidates)
-    return float(dt), reason
+    return {name: float(dt) for name, dt in limits.items()}
+
+
+def critical_time_step(law, particles, far_field=None, subcycle: int = 1,
+                       block=None) -> tuple[float, str]:
+    """The smallest of :func:`time_step_limits` [s], and which component it is."""
+    limits = time_step_limits(law, particles, block, far_field, subcycle)
+    reason = min(limits, key=limits.get)
+    return limits[reason], reason
 
 
 def time_step(dt: float | None, safety: float, critical: float, reason: str,

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...dem.block import rebounded
+from ...measure.guard import EnergyGuard
 from ...measure.recorders import BlockRecorder, CoupledEnergyRecorder, ProbeRecorder
 from ...summary import ImpactSummary
 from ...triggers import At, Every, When
@@ -83,6 +84,12 @@ class ImpactStart:
     rebuilds0: int
 
 
+#: The coupled ledger's drift that stops an impact as unstable, as a fraction of the
+#: block's kinetic energy at impact [-] (a stable demo impact keeps it within 0.3 % at the
+#: default step and 2.5 % at the critical step itself: ``benchmarks/impact_stability.py``)
+ENERGY_GUARD_LIMIT = 0.2
+
+
 def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
         prepared: Prepared | None = None, checkpoints=None) -> ImpactRun:
     """Prepare (stages i-v) and run the impact until the block leaves the soil or
@@ -102,10 +109,15 @@ def start_impact(prepared: Prepared) -> ImpactStart:
     energy = CoupledEnergyRecorder(Every(steps=scene.sample_every))
     probes = ProbeRecorder(probe_centres(scene, surface), probe_radius(scene),
                            Every(steps=scene.sample_every))
-    sim.recorders += [block, energy, probes]
+    now = sim.snapshot()
+    e_in = 0.5 * sim.block.mass * float(sim.block.velocity @ sim.block.velocity)
+    guard = EnergyGuard(now, e_in, ENERGY_GUARD_LIMIT, Every(steps=scene.sample_every),
+                        context=f"; dt = {sim.dt:.4g} s is {sim.dt / sim.dt_critical:.3g} of "
+                                f"the coupled critical step ({sim.dt_critical_component})")
+    sim.recorders += [block, energy, probes, guard]
     return ImpactStart(block, energy, probes,
                        until=When(rebounded) | At(seconds=sim.time + scene.max_time),
-                       e_start=sim.coupled_energy().total, position0=sim.block.position.copy(),
+                       e_start=guard.start_total, position0=sim.block.position.copy(),
                        v0=sim.block.velocity.copy(), step0=sim.step, t_start=sim.time,
                        phases0=dict(sim.phase_seconds), rebuilds0=sim.neighbours.rebuilds)
 

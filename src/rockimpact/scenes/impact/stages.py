@@ -42,6 +42,7 @@ from ...materials import ElasticMaterial
 from ...operations import LaunchBlock, RaiseFriction, SetRestitution
 from ...roles import Operation
 from ...simulation import Simulation
+from ...state import BlockState
 from ...triggers import At
 from .scene import ImpactScene
 
@@ -215,12 +216,15 @@ def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
 
 
 def impact_time_step(scene: ImpactScene, packing, far_field, settling) -> float:
-    """The run's step [s]: ``safety`` of the critical step under the impact's law, whose
-    dashpots (none in the paper) set it, not stage iii's settling ones (half-step
-    dashpots, a device), which would lower it by 0.81
+    """The run's step [s]: ``safety`` of the critical step under the impact's law and with
+    the scene's block (:func:`~rockimpact.dem.checks.time_step_limits`), whose dashpots
+    (none in the paper) set it, not stage iii's settling ones (half-step dashpots, a
+    device), which would lower it by 0.81
     (:func:`~rockimpact.dem.laws.linear.dashpot_stability`); capped at the settling law's
-    critical step, which stage iii runs under."""
-    impact, _ = critical_time_step(scene.law, packing, far_field, scene.subcycle)
+    critical step, which stage iii runs under. Known before stage iii, so that the block's
+    launch cannot refuse it."""
+    block = BlockState(np.zeros(3), np.zeros(3), scene.block_radius, scene.block_mass)
+    impact, _ = critical_time_step(scene.law, packing, far_field, scene.subcycle, block)
     settle_limit, _ = critical_time_step(settling, packing, far_field, scene.subcycle)
     return min(scene.safety * impact, settle_limit)
 
