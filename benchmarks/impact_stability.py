@@ -28,8 +28,10 @@ RATIOS = (0.25, 1.0, 1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 6.0, 8.0)
 ENERGY_LIMIT = 0.05
 #: The stiff far field: E = 1 GPa, the top of the issue's range [Pa]
 STIFF_YOUNG = 1e9
-#: A block light enough that its contacts set the coupled step (R = 0.45 m) [kg]
+#: Blocks light enough that their contacts set the coupled step (R = 0.45 m) [kg]: at 0.56
+#: and 0.3 of the grains' row
 LIGHT_BLOCK = 40.0
+VERY_LIGHT_BLOCK = 12.0
 
 # name: (fall height [m], theta0 [deg], scene keys)
 CASES = {
@@ -38,6 +40,7 @@ CASES = {
     "inclined": (4.9, 60.0, {}),
     "high inclined": (38.6, 60.0, {}),
     "light block": (4.9, 0.0, {"block_mass": LIGHT_BLOCK}),
+    "very light block": (4.9, 0.0, {"block_mass": VERY_LIGHT_BLOCK}),
     "subcycled": (4.9, 0.0, {"subcycle": "auto"}),
     "stiff far field": (4.9, 0.0, {"young": STIFF_YOUNG}),
     "stiff far field, subcycled": (4.9, 0.0, {"young": STIFF_YOUNG, "subcycle": "auto"}),
@@ -112,9 +115,9 @@ def stability_case(case: str, ratios) -> dict:
               f" ({row['seconds']:.1f} s)", file=sys.stderr)
         if "step" in row:  # it blew up: larger steps only blow up sooner
             break
-    stable = [r["ratio"] for r in out["rows"] if r["stable"]]
-    out["largest_stable_ratio"] = max(stable) if stable else None
     failed = [r for r in out["rows"] if not r["stable"]]
+    below = [r["ratio"] for r in out["rows"] if not failed or r["ratio"] < failed[0]["ratio"]]
+    out["largest_stable_ratio"] = max(below) if below else None  # up to the first failure
     out["first_failure"] = failed[0]["failure"] if failed else None
     blown = [r for r in out["rows"] if "step" in r]
     out["blow_up_ratio"] = blown[0]["ratio"] if blown else None

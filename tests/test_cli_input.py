@@ -91,3 +91,19 @@ def test_a_second_stratum_dr_call_reads_its_search_from_the_cache(tmp_path, monk
     assert main(args) == 0
     second = json.loads(capsys.readouterr().out)
     assert second["cached"] and second["mu0"] == first["mu0"] and second["e"] == first["e"]
+
+
+def test_an_unstable_run_says_so_and_writes_no_result(tmp_path, monkeypatch, capsys):
+    from rockimpact import EnergyGrowthError
+    from rockimpact.scenes import impact as im
+
+    def unstable(*args, **kwargs):
+        raise EnergyGrowthError("step 780 (t = 0.041 s): the coupled energy ledger gained 4.8e+04 J")
+
+    monkeypatch.setattr(im, "prepare", lambda *args, **kwargs: None)
+    monkeypatch.setattr(im, "run", unstable)
+    code = main(["impact", "--scale", "demo", "--quiet", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert "went unstable: step 780 (t = 0.041 s)" in err and "no result written" in err
+    assert not (tmp_path / "run" / "impact.h5").exists()

@@ -81,26 +81,46 @@ def test_a_stiffer_law_and_a_larger_step_are_refused():
     assert sim.dt == 1.5 * crit
 
 
-def _grain_on_a_plane(ratio):
-    """A grain pressed 1 % of its radius into a plane, at ``ratio`` x the critical step:
-    one contact, omega dt = ratio, stable for ratio < 2."""
-    grains = ParticleState.spheres([[0.0, 0.0, 0.99 * R_SMALL]], R_SMALL, DENSITY)
-    sim = Simulation(grains, LAW, planes=[Plane((0, 0, 0), (0, 0, 1))], gravity=(0, 0, 0),
+def _grain_between_planes(ratio):
+    """A grain pressed 1 % of its radius into two parallel planes, nudged off centre by
+    1e-9 of that, at ``ratio`` x the critical step: always in contact, omega dt = ratio
+    sqrt(2) while both springs act."""
+    grains = ParticleState.spheres([[0.0, 0.0, 0.99 * R_SMALL + 1e-11]], R_SMALL, DENSITY)
+    planes = [Plane((0, 0, 0), (0, 0, 1)), Plane((0, 0, 1.98 * R_SMALL), (0, 0, -1))]
+    sim = Simulation(grains, LAW, planes=planes, gravity=(0, 0, 0),
                      dt=ratio * _grain_critical(grains), allow_supercritical=True,
                      max_initial_overlap=0.02)
     stored = sim.energy().elastic  # the energy it is given [J]
-    sim.recorders.append(EnergyGuard(sim.snapshot(), stored, 0.2, Every()))
+    sim.recorders.append(EnergyGuard(sim.snapshot(), stored, 0.05, Every()))
     return sim
 
 
 def test_the_energy_guard_stops_a_contact_past_its_stable_step_naming_the_step():
+    # past the stable step (omega dt = 2.26) the nudge grows 2.7-fold a step: the guard
+    # trips when its energy reaches 5 % of the stored one, after some 20 steps
+    sim = _grain_between_planes(1.6)
     with pytest.raises(EnergyGrowthError, match=r"step \d+ \(t = .* s\): the coupled energy "
-                                                r"ledger drifted by .* J = .* x the .* J given "
-                                                r"\(limit 0\.2\); the .* grew most, by"):
-        _grain_on_a_plane(2.2).run(until=At(step=400))
-    # below the stable step Verlet's energy swings by (omega dt)^2 / 4 of it: 6 % here
-    stable = _grain_on_a_plane(0.5).run(until=At(step=400))
-    assert stable.step == 400
+                                                r"ledger gained .* J = .* x the .* J given "
+                                                r"\(limit 0\.05\); the .* grew most, by"):
+        sim.run(until=At(step=400))
+    assert 10 < sim.step < 40
+    # below it (omega dt = 1.27, where Verlet's energy swings by 40 % of the nudge's) the
+    # nudge stays a nudge
+    stable = _grain_between_planes(0.9).run(until=At(step=400))
+    assert abs(stable.particles.position[0, 2] - 0.99 * R_SMALL) < 1e-10
+
+
+def test_a_simulation_pickled_before_dt_was_checked_reads_back():
+    sim = Simulation(_grains(), LAW)
+    old = dict(sim.__dict__)  # as an older version pickled it
+    old["dt"] = old.pop("_dt")
+    old["_critical_reason"] = old.pop("dt_critical_component")
+    del old["allow_supercritical"], old["time_step_limits"]
+    back = Simulation.__new__(Simulation)
+    back.__setstate__(old)
+    assert back.dt == sim.dt and back.dt_critical_component == "lightest grain"
+    with pytest.raises(TimeStepError):
+        back.dt = 2.0 * sim.dt_critical
 
 
 def test_an_impact_past_its_stable_step_stops_and_names_it(stratum_cache, monkeypatch):
@@ -114,3 +134,15 @@ def test_an_impact_past_its_stable_step_stops_and_names_it(stratum_cache, monkey
     sim.dt = 3.0 * sim.dt_critical
     with pytest.raises(UnstableRunError, match=r"step \d+"):
         im.run(scene, prepared=prepared)
+
+
+def test_the_impact_step_counts_its_block_before_stage_iii(stratum_cache, monkeypatch):
+    """A block light enough to set the step: stage iii already runs at the step its launch
+    needs, so the launch is not refused after the work."""
+    from rockimpact.scenes import impact as im
+
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    scene = im.ImpactScene.from_dict({**tomllib.loads(SMALL_SCENE), "block_mass": 2.0})
+    sim = im.prepare(scene).sim
+    assert sim.block is not None and sim.dt_critical_component == "block on its grains"
+    assert sim.dt == pytest.approx(scene.safety * sim.dt_critical, rel=1e-12)

@@ -311,6 +311,17 @@ class Simulation:
         #: The smallest of them [s], and whose it is
         self.dt_critical, self.dt_critical_component = limits[reason], reason
 
+    def __setstate__(self, state: dict) -> None:
+        """A simulation pickled before ``dt`` was checked (a checkpoint of an older version)
+        gets the attributes that check reads."""
+        if "dt" in state:
+            state["_dt"] = state.pop("dt")
+            state.setdefault("allow_supercritical", False)
+            state.setdefault("dt_critical_component", state.pop("_critical_reason", ""))
+            state.setdefault("time_step_limits",
+                             {state["dt_critical_component"]: state["dt_critical"]})
+        self.__dict__.update(state)
+
     def add_block(self, block: BlockState, max_initial_overlap: float = 0.05) -> None:
         """Create the block in a running scene (the grains keep their contact history)."""
         if self.block is not None:

@@ -44,10 +44,14 @@ def time_step_limits(law, particles, block=None, far_field=None,
     ``"block on its grains"``
         sqrt(M / K), K the stiffness of every grain that can touch the block's hemisphere
         facing the motion: their shadows on it, of solid angle pi (r/(R + r))^2 each,
-        cover at most :data:`DISC_PACKING` of its 2 pi (each at its full normal stiffness,
-        which also bounds a whole sphere of contacts with k_t/k_n <= 1/4). Evaluated at the
-        smallest grain, where the stiffness per shadow is largest for a stiffness that grows
-        more slowly than r^2 (linear: 4 (K_n/D) R*; Hertz).
+        cover at most :data:`DISC_PACKING` of its 2 pi (equal discs; a few per cent more
+        for mixed sizes), each at its full normal stiffness along the motion. Evaluated at
+        the smallest grain, where the stiffness per shadow is largest for a stiffness that
+        grows more slowly than r^2. Derived for the linear law (k_n = 4 (K_n/D) R*); under
+        Hertz-Mindlin the stiffness is the one its Rayleigh time implies at (R*, m*)
+        (:func:`contact_stiffness`), an estimate, and its tangential springs (k_t/k_n near
+        0.86) are not counted. Measured (linear law): the block's rows hold a margin of 4
+        at least.
     ``"far field"``
         :data:`FAR_FIELD_MARGIN` of its stable step over its ``subcycle`` (it steps k dt
         at a time): of the exact one where it may set the step, else of its cheap lower
@@ -81,9 +85,10 @@ def time_step_limits(law, particles, block=None, far_field=None,
         if not limits or FAR_FIELD_MARGIN * step / subcycle < min(limits.values()):
             step = far_field.stable_time_step()
         limits["far field"] = FAR_FIELD_MARGIN * step / subcycle
-    if not limits:
-        raise ParameterError("a simulation needs grains or a far field")
-    return {name: float(dt) for name, dt in limits.items()}
+    limits = {name: float(dt) for name, dt in limits.items() if math.isfinite(dt)}
+    if not limits:  # a rigid far field sets no step
+        raise ParameterError("a simulation needs grains or a far field that sets a step")
+    return limits
 
 
 def critical_time_step(law, particles, far_field=None, subcycle: int = 1,

@@ -1,16 +1,18 @@
 """A guard on the coupled energy ledger: it stops a run that creates energy.
 
 An explicit scheme past its stable step stays finite for a while: its energy grows
-geometrically, and a block can leave the soil 30 times faster than it came (measured:
-``benchmarks/impact_stability.py``) with every value finite. The guard sees the ledger's
-drift, balance - balance at the start, which a stable run keeps within a few per cent of
-the energy it is given, and stops the run when it passes ``limit`` of it, naming the step
-and the store that grew most.
+geometrically, and a block can leave the soil 27 times faster than it came with every value
+finite (measured before this guard: docs/performance.rst, Stability of the coupled impact).
+The guard watches the ledger's drift, the balance minus the balance at the start. A stable
+run loses a little (its integration error: the paper's campaigns lost 0.06-0.3 % of the
+block's energy), and a run past its stable step gains. So the guard stops the run when the
+gain passes ``limit`` of the energy given, naming the step and the store that grew most.
+Losses are left to the run's reported ``energy_error``.
 """
 
 from __future__ import annotations
 
-from ..errors import EnergyGrowthError
+from ..errors import EnergyGrowthError, check_positive
 from ..roles import Recorder
 from ..triggers import Every, Trigger
 
@@ -31,8 +33,8 @@ def _stores(snapshot) -> tuple[float, ...]:
 
 class EnergyGuard(Recorder):
     """Raises :class:`~rockimpact.errors.EnergyGrowthError` when the coupled ledger
-    (:class:`~rockimpact.coupling.energy.CoupledEnergy`) has drifted by more than ``limit``
-    x ``scale`` since ``start``, at its trigger and at the run's end.
+    (:class:`~rockimpact.coupling.energy.CoupledEnergy`) has gained more than ``limit`` x
+    ``scale`` since ``start``, at its trigger and at the run's end.
 
     Parameters
     ----------
@@ -41,15 +43,17 @@ class EnergyGuard(Recorder):
     scale : float
         The energy the run is given (an impact: the block's kinetic energy) [J].
     limit : float
-        The drift allowed, as a fraction of ``scale`` [-].
+        The gain allowed, as a fraction of ``scale`` [-].
     trigger : Trigger
         When to look (the ledger costs a pass over the grains).
     context : str
         Appended to the message (the step against its critical one).
     """
 
-    def __init__(self, start, scale: float, limit: float = 0.2,
+    def __init__(self, start, scale: float, limit: float = 0.05,
                  trigger: Trigger | None = None, context: str = ""):
+        check_positive("scale", scale, "J")
+        check_positive("limit", limit, "-")
         self.start_total = start.coupled_energy().total
         self.start_stores = _stores(start)
         self.scale, self.limit = float(scale), float(limit)
@@ -59,14 +63,14 @@ class EnergyGuard(Recorder):
 
     def record(self, snapshot) -> None:
         drift = snapshot.coupled_energy().total - self.start_total
-        if abs(drift) <= self.limit * self.scale:
+        if drift <= self.limit * self.scale:
             return
         growth = [now - then for now, then in zip(_stores(snapshot), self.start_stores)]
         worst = max(range(len(STORES)), key=growth.__getitem__)
         self.tripped = True
         raise EnergyGrowthError(
             f"step {snapshot.step} (t = {snapshot.time:.6g} s): the coupled energy ledger "
-            f"drifted by {drift:.4g} J = {drift / self.scale:.3g} x the {self.scale:.4g} J "
+            f"gained {drift:.4g} J = {drift / self.scale:.3g} x the {self.scale:.4g} J "
             f"given (limit {self.limit:g}); {STORES[worst]} grew most, by "
             f"{growth[worst]:.4g} J{self.context}")
 

@@ -84,10 +84,11 @@ class ImpactStart:
     rebuilds0: int
 
 
-#: The coupled ledger's drift that stops an impact as unstable, as a fraction of the
-#: block's kinetic energy at impact [-] (a stable demo impact keeps it within 0.3 % at the
-#: default step and 2.5 % at the critical step itself: ``benchmarks/impact_stability.py``)
-ENERGY_GUARD_LIMIT = 0.2
+#: The coupled ledger's gain that stops an impact as unstable, as a fraction of the block's
+#: kinetic energy at impact [-]: every run of the paper's campaigns and of the demo's
+#: accuracy map lost at most 0.3 % at the default step, and past the critical one the runs
+#: within 5 % moved by -3.5 to +1.3 % (``benchmarks/impact_stability.py``)
+ENERGY_GUARD_LIMIT = 0.05
 
 
 def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
@@ -209,7 +210,8 @@ def _impact(prepared: Prepared, start: ImpactStart, progress: bool, checkpoints,
 #: Units of the run report's entries, by flattened key ("stratum.k0"); "*" matches any
 #: name (fnmatch), the first match wins.
 REPORT_UNITS = {
-    "labiouse_me": "Pa", "n_grains": "-", "dt": "s", "seconds": "s", "steps": "-",
+    "labiouse_me": "Pa", "n_grains": "-", "dt": "s", "dt_critical": "s",
+    "dt_critical_component": "", "seconds": "s", "steps": "-",
     "impact_time": "s", "interrupted": "", "farfield": "", "impedance_choice": "",
     "stratum_p_wave_speed": "m/s", "stratum_density": "kg/m3", "farfield_p_wave_speed": "m/s",
     "farfield_density": "kg/m3", "farfield_young": "Pa", "farfield_elements": "-",
@@ -242,7 +244,8 @@ def run_report(prepared: Prepared, peak_az: float, last_energy: dict) -> dict:
     out = {
         "labiouse_me": labiouse_modulus(b.mass * peak_az, scene.height, b.mass, b.radius),
         "energy": {k: v for k, v in last_energy.items() if k != "t"},
-        "n_grains": len(sim.particles), "dt": sim.dt,
+        "n_grains": len(sim.particles), "dt": sim.dt, "dt_critical": sim.dt_critical,
+        "dt_critical_component": sim.dt_critical_component,
         "farfield": scene.farfield, "impedance_choice": scene.impedance,
         "stratum": prepared.stratum, "stages": prepared.stages,
         **prepared.impedance,
