@@ -33,7 +33,7 @@ from pathlib import Path
 SPEC = Path(__file__).with_name("accuracy_demo.toml")
 OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z")
 #: The reference point: the demo scene's defaults
-REFERENCE = {"safety": 0.25, "farfield": "fe", "subcycle": 1, "element_size": 0.5}
+REFERENCE = {"safety": 0.25, "farfield": "fe", "subcycle": 1, "element_size": 0.5, "d50": 0.09}
 #: The finest time step, against which the others' errors are also given [-]
 FINEST_SAFETY = 0.05
 
