@@ -63,27 +63,25 @@ def _subcycle_to_the_far_field(scene) -> int:
     grains' rows (it is then the far field that breaks first, the grains' contacts on its
     interface included): the least k with far field / k <= grains / 2 on its element
     bound."""
-    limits = _prepare(scene).sim.time_step_limits
+    from rockimpact.scenes import impact as im
+
+    limits = im.prepare(scene).sim.time_step_limits
     grains = min(v for k, v in limits.items() if k != "far field")
     return math.ceil(2.0 * limits["far field"] / grains)
 
 
-def _prepare(scene):
-    from rockimpact.scenes import impact as im
-
-    return im.prepare(scene)
-
-
 def run_at(scene, ratio: float) -> dict:
-    """One impact at ``ratio`` x the coupled critical step."""
+    """One impact at ``ratio`` x the coupled critical step, with the estimate's rows."""
     from rockimpact import UnstableRunError
     from rockimpact.scenes import impact as im
 
-    prepared = _prepare(scene)
+    prepared = im.prepare(scene)
     sim = prepared.sim
+    limits, component = dict(sim.time_step_limits), sim.dt_critical_component
     sim.allow_supercritical = True
     sim.dt = ratio * sim.dt_critical
-    row = {"ratio": ratio, "dt": sim.dt, "dt_critical": sim.dt_critical}
+    row = {"ratio": ratio, "dt": sim.dt, "dt_critical": sim.dt_critical, "limits": limits,
+           "component": component}
     t0 = time.perf_counter()
     try:
         result = im.run(scene, prepared=prepared)
@@ -104,12 +102,12 @@ def run_at(scene, ratio: float) -> dict:
 
 def stability_case(case: str, ratios) -> dict:
     scene = _scene(case)
-    probe = _prepare(scene).sim
     out = {"case": case, "height": scene.height, "theta0_deg": CASES[case][1],
-           "young": scene.young, "subcycle": scene.subcycle, "limits": probe.time_step_limits,
-           "component": probe.dt_critical_component, "rows": []}
+           "young": scene.young, "subcycle": scene.subcycle, "rows": []}
     for ratio in ratios:
         row = run_at(scene, ratio)
+        # the estimate is the same at every ratio: the case's, not the row's
+        out["limits"], out["component"] = row.pop("limits"), row.pop("component")
         out["rows"].append(row)
         print(f"{case}: dt/dt_c = {ratio:g}: {'stable' if row['stable'] else row['failure']}"
               f" ({row['seconds']:.1f} s)", file=sys.stderr)

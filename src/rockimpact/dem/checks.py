@@ -68,9 +68,9 @@ def time_step_limits(law, particles, block=None, far_field=None,
         light = int(np.argmin(p.mass))
         r, m = float(p.radius[light]), float(p.mass[light])
         limits["lightest grain"] = law.critical_time_step(r, m)
-        small = int(np.argmin(p.radius))
-        r_small, m_small = float(p.radius[small]), float(p.mass[small])
         if block is not None:
+            small = int(np.argmin(p.radius))
+            r_small, m_small = float(p.radius[small]), float(p.mass[small])
             big_r, big_m = float(block.radius), float(block.mass)
             limits["block and lightest grain"] = law.critical_time_step(
                 r * big_r / (r + big_r), m * big_m / (m + big_m))
