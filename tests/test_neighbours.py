@@ -87,7 +87,7 @@ def test_pair_histories_are_carried_pair_by_pair_on_both_backends():
     ids1 = ids0[order]
 
     def keys(i, off, par):
-        return _pair_keys(i, np.repeat(np.arange(n), np.diff(off)), par)
+        return _pair_keys(i, np.repeat(np.arange(n), np.diff(off)), par, np.int64(n))
 
     by_ids = carry_history(keys(ids0, off0, par0), shear0, keys(ids1, off1, par1))
     for k in (kernels, reference):

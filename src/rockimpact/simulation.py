@@ -296,13 +296,15 @@ class Simulation:
                              self.allow_supercritical)
 
     def _update_critical(self, law: ContactLaw, block: BlockState | None,
-                         change: str = "") -> None:
+                         change: str = "", refuse: bool = True) -> None:
         """Set :attr:`time_step_limits` and :attr:`dt_critical` for ``law`` and ``block``;
-        if the step now exceeds the critical one, refuse the ``change`` (nothing is set)."""
+        if the step now exceeds the critical one, refuse the ``change`` (nothing is set),
+        unless not ``refuse`` (a change already made, whose caller sets the step)."""
         limits = time_step_limits(law, self.particles, block, self.farfield,
                                   self.coupler.subcycle if self.coupler else 1)
         reason = min(limits, key=limits.get)
-        if self._dt is not None and self._dt > limits[reason] and not self.allow_supercritical:
+        if (refuse and self._dt is not None and self._dt > limits[reason]
+                and not self.allow_supercritical):
             raise TimeStepError(f"{change} lowers the critical time step to "
                                 f"{limits[reason]:.4g} s ({reason}), below the step "
                                 f"dt = {self._dt:.4g} s; lower dt first")
@@ -345,6 +347,35 @@ class Simulation:
         for op in operations:
             op.apply(self)
         self.refresh()
+
+    def replace_grains(self, keep: np.ndarray, added: ParticleState) -> None:
+        """Keep the grains of the rows where ``keep`` (n,) is true and add ``added`` (grains
+        that break are replaced by their fragments). The added grains' ids must be new:
+        every history is carried by ids, so that the kept grains keep theirs and the added
+        ones start without any. The lists are rebuilt and the forces recomputed for the new
+        grains (without a time increment), so that the step goes on from consistent forces;
+        the critical step is recomputed (the caller sees to ``dt``: :attr:`dt_critical`)."""
+        p, c = self.particles, self.contacts
+        keep = np.asarray(keep, dtype=bool)
+        if keep.shape != (len(p),):
+            raise ParameterError(f"keep must have shape ({len(p)},), got {keep.shape}")
+        if np.isin(added.ids, p.ids[keep]).any():
+            raise ParameterError("the added grains' ids must be new (they key the histories)")
+        old_ids = p.ids.copy()
+        self.particles = ParticleState(**{
+            name: np.concatenate([value[keep], getattr(added, name)])
+            for name, value in vars(p).items()})
+        self.particles.validate()
+        n = len(self.particles)
+        c.plane_shear = np.concatenate(
+            [c.plane_shear[keep], np.zeros((len(added), len(self.planes), 3))])
+        if self.forces.external:
+            self.forces.ext_force, self.forces.ext_torque = np.zeros((n, 3)), np.zeros((n, 3))
+        self.neighbours.rebuild(self.particles, c, self.facet_walls, self.block, old_ids)
+        self.refresh()
+        self._contact_forces(0.0)
+        self._kick(0.0)
+        self._update_critical(self.law, self.block, refuse=False)
 
     def refresh(self) -> None:
         """Re-read what the grains and components hold (masses, flags, the law's parameters,

@@ -1,7 +1,7 @@
 """The coupled energy ledger of grains, block and far field.
 
     total = [grain + block kinetic, rotational, contact elastic, potential, friction,
-             contact damping]  +  [far-field kinetic, strain, radiated (dashpots)
+             contact damping, breakage]  +  [far-field kinetic, strain, radiated (dashpots)
              - work of its static loads (gravity, initial stress, reactions)]
 
 Each part is the discrete ledger of its integrator (dem/ledger.py, the far field's own).
@@ -32,11 +32,12 @@ class CoupledEnergy:
     far_field_static_work: float
     interface_dem: float
     interface_far_field: float
+    breakage: float = 0.0
 
     @property
     def total(self) -> float:
         return (self.kinetic + self.rotational + self.contact_elastic + self.potential
-                + self.friction + self.contact_damping + self.far_field_kinetic
+                + self.friction + self.contact_damping + self.breakage + self.far_field_kinetic
                 + self.far_field_strain + self.radiated - self.far_field_static_work)
 
     def as_dict(self) -> dict:
@@ -54,4 +55,4 @@ class CoupledEnergy:
             parts = (far.kinetic, far.strain, far.dashpot, far.external_work - work_sent)
         return cls(dem.kinetic, dem.rotational, dem.elastic, dem.potential, dem.friction,
                    dem.damping, *parts, interface_dem=dem.wall_work,
-                   interface_far_field=work_sent)
+                   interface_far_field=work_sent, breakage=dem.breakage)

@@ -1,11 +1,15 @@
 """The energy ledger of the grains and the block.
 
     balance = kinetic + rotational + elastic + potential + friction + damping - wall_work
+              + breakage
 
 Kinetic, rotational and potential energy are read from the state; the elastic energy of the
 contacts from the law; friction and damping are booked by the contact kernels each step;
 ``wall_work`` is the work done on the grains by moving facet walls and by grains of
-prescribed motion (``FIXED``), whose own energy is left out. In an exact integration the
+prescribed motion (``FIXED``), whose own energy is left out; ``breakage`` is the energy the
+splits of crushed grains took out of the others (:mod:`rockimpact.dem.crushing`: the
+fines' share of the parents' kinetic and potential energy, and the contacts' elastic energy
+the inscribed fragments released). In an exact integration the
 balance stays at its initial value; its drift is the ledger's ``error``.
 """
 
@@ -28,12 +32,13 @@ class EnergyBudget:
     friction: float
     damping: float
     wall_work: float
+    breakage: float = 0.0
     error: float = 0.0
 
     @property
     def balance(self) -> float:
         return (self.kinetic + self.rotational + self.elastic + self.potential + self.friction
-                + self.damping - self.wall_work)
+                + self.damping - self.wall_work + self.breakage)
 
 
 class GrainLedger:
@@ -45,14 +50,17 @@ class GrainLedger:
         self.friction = 0.0
         self.damping = 0.0
         self.wall_work = 0.0
+        self.breakage = 0.0
         self.start: float | None = None
         self._fixed_power = 0.0
 
-    def book(self, friction: float = 0.0, damping: float = 0.0, wall_work: float = 0.0) -> None:
-        """Add a step's dissipation [J] and wall work [J]."""
+    def book(self, friction: float = 0.0, damping: float = 0.0, wall_work: float = 0.0,
+             breakage: float = 0.0) -> None:
+        """Add a step's dissipation [J], wall work [J] and breakage [J]."""
         self.friction += friction
         self.damping += damping
         self.wall_work += wall_work
+        self.breakage += breakage
 
     def book_fixed_power(self, power: float, dt: float) -> None:
         """Grains of prescribed motion act like moving walls: the power they deliver to the
@@ -73,7 +81,7 @@ class GrainLedger:
             rot += 0.5 * block.inertia * float(block.angular_velocity @ block.angular_velocity)
             pot -= block.mass * float(block.position @ gravity)
         budget = EnergyBudget(kin, rot, elastic, pot, self.friction, self.damping,
-                              self.wall_work)
+                              self.wall_work, getattr(self, "breakage", 0.0))
         if self.start is not None:
             budget.error = budget.balance - self.start
         return budget

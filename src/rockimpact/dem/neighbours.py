@@ -22,9 +22,10 @@ from ..sorting import carry_history
 from ..state import ContactState, FacetContacts, ParticleState
 
 
-def _pair_keys(ids: np.ndarray, rows: np.ndarray, partners: np.ndarray) -> np.ndarray:
+def _pair_keys(ids: np.ndarray, rows: np.ndarray, partners: np.ndarray,
+               base: np.int64) -> np.ndarray:
+    """One key per pair from its grains' ids (``base`` > every id)."""
     a, b = ids[rows], ids[partners]
-    base = np.int64(ids.max() + 1) if ids.size else np.int64(1)
     return np.minimum(a, b) * base + np.maximum(a, b)
 
 
@@ -76,14 +77,19 @@ class NeighbourList:
         self._row_capacity = 0  # longest row of the last list, with a margin
         self.grid: CellGrid | None = None
 
-    def rebuild(self, particles: ParticleState, contacts: ContactState, facet_walls, block) -> None:
-        """Re-sort the grains and rebuild every list, carrying the histories."""
+    def rebuild(self, particles: ParticleState, contacts: ContactState, facet_walls, block,
+                old_ids: np.ndarray | None = None) -> None:
+        """Re-sort the grains and rebuild every list, carrying the histories. ``old_ids``:
+        the ids of the rows the lists refer to, where grains came or went since they were
+        built (their ``plane_shear`` already follows the new rows); the histories are then
+        carried by ids, and those of grains that went are dropped."""
         k = self.kernels
-        ids = particles.ids
+        same_grains = old_ids is None and contacts.offsets.shape[0] == len(particles) + 1
+        ids = particles.ids if old_ids is None else old_ids
         old_pairs = (contacts.offsets, contacts.partners, contacts.shear)
-        same_grains = contacts.offsets.shape[0] == len(particles) + 1
+        base = np.int64(max(ids.max(initial=0), particles.ids.max(initial=0)) + 1)
         old_pair_keys = (None if same_grains else
-                         _pair_keys(ids, contacts.pair_rows(), contacts.partners))
+                         _pair_keys(ids, contacts.pair_rows(), contacts.partners, base))
         old_block = (ids[contacts.block_grains], contacts.block_shear)
         old_facets = [(ids[fc.grain] * max(len(w.triangles), 1) + fc.facet, fc.shear)
                       for fc, w in zip(contacts.facets, facet_walls)]
@@ -109,7 +115,7 @@ class NeighbourList:
                                                                    partners)
         else:  # the first list, or grains came or went: carried by grain ids
             contacts.shear = carry_history(old_pair_keys, old_pairs[2],
-                                           _pair_keys(ids, contacts.pair_rows(), partners))
+                                           _pair_keys(ids, contacts.pair_rows(), partners, base))
             contacts.active = np.any(contacts.shear != 0.0, axis=1).astype(np.uint8)
         contacts.pair_force = np.zeros((partners.shape[0], 6))
         contacts.reference_position = pos.copy()

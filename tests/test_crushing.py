@@ -1,0 +1,297 @@
+"""Crushable grains: the tests T1-T13 of ../shared/reference/crushing.md (section 9) that
+need no calibrated parameters: the split tables' geometry, what a split keeps (mass,
+momentum, energy), the trigger at the analytic force, the size effect, the strengths'
+statistics, and a bed crushed by a block (mass ledger, energy ledger, comminution limit,
+capacity, the time-step guard, determinism, unbreakable grains)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from rockimpact import Simulation
+from rockimpact.dem.crushing import (
+    SPLITS, Breakage, CapacityError, GrainStrength, check_split_table, fragments, limit_force,
+    random_rotation, retained_fraction, split_table,
+)
+from rockimpact.dem.laws import HertzMindlin
+from rockimpact.dem.walls import Plane, box_planes
+from rockimpact.errors import ParameterError
+from rockimpact.parallel import at_most
+from rockimpact.roles import Recorder
+from rockimpact.state import FIXED, BlockState, ParticleState
+from rockimpact.triggers import When
+
+E, NU = 25e9, 0.25  #: the grains' Young's modulus [Pa] and Poisson's ratio [-]
+KEPT = {"hexlet-14": 2341 / 4500, "tetra-14": 0.512864}  #: crushing.md 4.2, 4.3
+
+
+# ---------------------------------------------------------------- T1: the split tables
+@pytest.mark.parametrize("name", sorted(SPLITS))
+def test_split_tables_are_inscribed_disjoint_and_centred(name):
+    t = split_table(name)
+    c, rho = t[:, :3], t[:, 3]
+    assert t.shape == (14, 4)
+    assert (np.linalg.norm(c, axis=1) + rho).max() <= 1.0 + 1e-12
+    gap = np.linalg.norm(c[:, None] - c[None], axis=2) - (rho[:, None] + rho[None])
+    np.fill_diagonal(gap, np.inf)
+    assert gap.min() >= -1e-12
+    assert retained_fraction(t) == pytest.approx(KEPT[name], abs=1e-6)
+    assert np.abs((rho[:, None] ** 3 * c).sum(axis=0)).max() < 1e-12
+    # every fragment touches the parent's surface (the densest inscribed set of its kind)
+    assert np.allclose(np.linalg.norm(c, axis=1) + rho, 1.0, atol=1e-12)
+
+
+def test_a_table_that_leaves_the_parent_or_overlaps_is_refused():
+    t = split_table("hexlet-14")
+    out = t.copy()
+    out[0, 2] = 0.6  # reaches 1.1 parent radii
+    with pytest.raises(ParameterError, match="inscribed"):
+        check_split_table(out)
+    with pytest.raises(ParameterError, match="overlap"):
+        check_split_table(np.array([[0.25, 0, 0, 0.5], [-0.25, 0, 0, 0.5]]))
+    with pytest.raises(ParameterError, match="must be one of"):
+        split_table("hexlet-13")
+
+
+# ---------------------------------------------------------------- T3, T4: what a split keeps
+@pytest.mark.parametrize("name", sorted(SPLITS))
+def test_a_split_keeps_the_momentum_of_its_mass_and_never_adds_kinetic_energy(name):
+    rng = np.random.default_rng(4)
+    t = split_table(name)
+    for _ in range(50):
+        R, v, w = 0.05, rng.normal(size=3), rng.normal(size=3) * 40.0
+        x, r, u = fragments(t, np.zeros(3), R, v, w, random_rotation(rng), shrink=0.0)
+        m = r**3  # density and 4/3 pi cancel: the parent's mass is R^3
+        assert np.allclose((m[:, None] * u).sum(axis=0), KEPT[name] * R**3 * v, rtol=1e-12)
+        kin_parent, rot_parent = 0.5 * R**3 * v @ v, 0.5 * 0.4 * R**5 * w @ w
+        kin = 0.5 * np.sum(m * np.sum(u**2, axis=1)) + 0.5 * np.sum(0.4 * m * r**2) * (w @ w)
+        # translation keeps sum rho^3 exactly; the spin at most the cloud's inertia / 0.4
+        assert kin <= kin_parent + rot_parent
+        assert kin - KEPT[name] * kin_parent <= 0.42 * rot_parent + 1e-12 * kin
+
+
+@pytest.mark.parametrize("name", sorted(SPLITS))
+def test_a_split_raises_no_contact_overlap_or_elastic_energy(name):
+    """T5: random parents among 1-8 neighbours (0.3-3 R, overlaps up to 5 % of R): each
+    neighbour's overlap with a fragment is at most its overlap with the parent, and the
+    Hertz energy sum sqrt(R*) delta^2.5 never grows (crushing.md found at most 0.763 and
+    0.793 of it)."""
+    rng = np.random.default_rng(11)
+    t = split_table(name)
+    worst = 0.0
+    for _ in range(3000):
+        k = rng.integers(1, 9)
+        rj = rng.uniform(0.3, 3.0, k)
+        overlap = rng.uniform(0.0, 0.05, k)
+        normal = rng.normal(size=(k, 3))
+        normal /= np.linalg.norm(normal, axis=1)[:, None]
+        xj = normal * (1.0 + rj - overlap)[:, None]
+        x, r, _ = fragments(t, np.zeros(3), 1.0, np.zeros(3), np.zeros(3),
+                            random_rotation(rng), shrink=0.0)
+        d_after = r[:, None] + rj[None] - np.linalg.norm(x[:, None] - xj[None], axis=2)
+        assert (d_after <= overlap[None] + 1e-12).all()
+        u_before = np.sum(np.sqrt(rj / (1 + rj)) * overlap**2.5)
+        pos = np.maximum(d_after, 0.0)
+        u_after = np.sum(np.sqrt(r[:, None] * rj / (r[:, None] + rj)) * pos**2.5)
+        assert u_after <= u_before * (1 + 1e-9)
+        worst = max(worst, u_after / u_before)
+    assert worst < 0.85
+
+
+# ---------------------------------------------------------------- T6: the trigger
+class _LowerGrainOverlap(Recorder):
+    """The lowest grain's overlap with the floor z = 0 at each step's end [m]."""
+
+    def __init__(self):
+        self.steps, self.overlap = [], []
+
+    def record(self, snap):
+        p = snap.particles
+        low = int(np.argmin(p.position[:, 2]))
+        self.steps.append(snap.step)
+        self.overlap.append(float(p.radius[low] - p.position[low, 2]))
+
+
+def _press(backend, sigma=2e9, r=0.05, speed=0.2):
+    """A grain on the floor z = 0 under a platen grain of its size (prescribed motion)
+    pressing down at ``speed`` [m/s]: the breakage, the overlaps, the step."""
+    law = HertzMindlin(young=E, poisson=NU, friction=0.3, restitution=0.3)
+    p = ParticleState.spheres([(0, 0, r), (0, 0, 3 * r + 1e-4)], r, 2650.0, rotation=False)
+    p.flags[1] |= FIXED
+    p.velocity[1] = (0, 0, -speed)
+    brk = Breakage(GrainStrength(sigma, 0.1, size_exp=0.0, variability=0.0), 0.01,
+                   capacity=20, seed=3)
+    rec = _LowerGrainOverlap()
+    sim = Simulation(p, law, planes=[Plane((0, 0, 0), (0, 0, 1))], gravity=(0, 0, 0),
+                     safety=0.2, operations=[brk], recorders=[rec], backend=backend)
+    dt = sim.dt
+    sim.run(until=When(lambda s: len(brk.log) > 0), max_steps=20000)
+    return brk, rec, dt
+
+
+def test_a_grain_between_platens_breaks_at_the_analytic_force(backend):
+    """F_lim = pi^3 sigma^3 (3 r / (4 E*))^2 with E* = E / (1 - nu^2) against the rigid
+    floor, reached at the overlap r (3 pi sigma / (4 E*))^2 (crushing.md 3.1): the grain
+    breaks at the first step whose state reaches it, not one step later."""
+    sigma, r, speed = 2e9, 0.05, 0.2
+    brk, rec, dt = _press(backend, sigma, r, speed)
+    assert len(brk.log) == 1 and brk.log.diameter[0] == pytest.approx(2 * r)
+    e_star = E / (1 - NU**2)
+    delta_lim = r * (3 * math.pi * sigma / (4 * e_star)) ** 2
+    f_lim = math.pi**3 * sigma**3 * (3 * r / (4 * e_star)) ** 2
+    assert limit_force(sigma, r, e_star) == pytest.approx(f_lim, rel=1e-12)
+    k = rec.steps.index(brk.log.step[0])  # the state the break was decided on
+    assert rec.overlap[k] >= delta_lim > rec.overlap[k - 1]
+    increment = speed * dt  # the platen's travel in a step
+    assert rec.overlap[k] - delta_lim <= increment
+    force = 4 / 3 * e_star * math.sqrt(r) * rec.overlap[k] ** 1.5
+    assert force == pytest.approx(f_lim, rel=1.5 * increment / delta_lim)
+
+
+def test_an_equal_grain_pair_breaks_at_the_force_of_a_rigid_platen():
+    """For two equal grains, R* = r/2 and E* = E / (2 (1 - nu^2)): (R*/E*)^2 is that of a
+    grain on a rigid platen, so F_lim is the same (crushing.md 3.1)."""
+    law = HertzMindlin(young=E, poisson=NU)
+    e_grain, e_rigid = law.effective_moduli("grain")[0], law.effective_moduli("rigid")[0]
+    assert e_rigid == pytest.approx(2 * e_grain, rel=1e-12)
+    assert limit_force(1e9, 0.025, e_grain) == pytest.approx(limit_force(1e9, 0.05, e_rigid),
+                                                             rel=1e-12)
+
+
+# ---------------------------------------------------------------- T7, T8: strengths
+def test_the_limit_force_scales_as_d_to_the_two_minus_three_size_exp():
+    e_star = E / (1 - NU**2)
+    d = np.geomspace(1e-3, 1e-1, 9)
+    for size_exp in (0.1, 0.3, 0.9):
+        s = GrainStrength(2e9, 0.01, size_exp=size_exp, variability=0.0)
+        f = limit_force(s.mean(d), d / 2, e_star)
+        slope = np.polyfit(np.log(d), np.log(f), 1)[0]
+        assert slope == pytest.approx(2 - 3 * size_exp, abs=1e-6)
+
+
+def test_normal_strengths_have_the_mean_and_scatter_asked_for():
+    s = GrainStrength(2e9, 0.01, size_exp=0.3, variability=0.2)
+    n = 4000
+    sigma = s.draw(np.full(n, 0.02), np.random.default_rng(8))
+    mean = s.mean(0.02)
+    assert abs(sigma.mean() / mean - 1) < 3 * 0.2 / math.sqrt(n)
+    assert abs(sigma.std(ddof=1) / sigma.mean() - 0.2) < 3 * 0.2 / math.sqrt(2 * n)
+    assert stats.kstest(sigma / mean, stats.norm(1.0, 0.2).cdf).pvalue > 0.01
+
+
+def test_weibull_strengths_give_single_grain_strengths_of_a_third_of_the_modulus():
+    """sigma_lim Weibull of modulus M: F_lim/d^2 ~ sigma_lim^3 is Weibull of modulus M/3."""
+    M, n, d = 9.0, 4000, 0.02
+    s = GrainStrength(2e9, 0.01, size_exp=0.3, weibull_modulus=M)
+    sigma = s.draw(np.full(n, d), np.random.default_rng(9))
+    assert abs(sigma.mean() / s.mean(d) - 1) < 3 * sigma.std() / s.mean(d) / math.sqrt(n)
+    f = limit_force(sigma, d / 2, E / (1 - NU**2)) / d**2
+    shape, _, _ = stats.weibull_min.fit(f, floc=0.0)
+    assert shape == pytest.approx(M / 3, rel=0.05)
+    assert stats.kstest(f, stats.weibull_min(shape, scale=np.quantile(f, 1 - math.exp(-1))).cdf
+                        ).pvalue > 0.01
+
+
+def test_strength_inputs_are_checked():
+    with pytest.raises(ParameterError, match="sigma_lim0"):
+        GrainStrength(-1.0, 0.01)
+    with pytest.raises(ParameterError, match="d0"):
+        GrainStrength(1e9, 0.0)
+    with pytest.raises(ParameterError, match="comminution_limit"):
+        Breakage(GrainStrength(1e9, 0.01), -0.01)
+
+
+# ---------------------------------------------------------------- a bed under a block
+def _bed(backend, sigma=1.2e9, d_lim=0.03, capacity=None, seed=5, speed=4.0, t_end=0.01,
+         crushable=True):
+    """48 grains (r = 0.0425-0.05 m) on a 4 x 4 x 3 lattice in a box, hit by a 60 kg block
+    of R = 0.15 m at ``speed`` [m/s]; no dashpots (the ledger closes with friction alone)."""
+    rng = np.random.default_rng(2)
+    r = 0.05
+    g = np.arange(4) * 2.02 * r + 1.01 * r
+    pos = np.array([(x, y, z) for x in g for y in g for z in g[:3]])
+    p = ParticleState.spheres(pos, r * (1 - 0.15 * rng.random(len(pos))), 2650.0)
+    law = HertzMindlin(young=E, poisson=NU, friction=0.3)
+    side = 8.08 * r
+    block = BlockState(position=(side / 2, side / 2, 6.2 * r + 0.151), velocity=(0, 0, -speed),
+                       radius=0.15, mass=60.0)
+    brk = Breakage(GrainStrength(sigma, 0.1, size_exp=0.3, variability=0.3), d_lim,
+                   capacity=capacity, seed=seed)
+    sim = Simulation(p, law, planes=box_planes((0, 0, 0), (side, side, 2.0)), block=block,
+                     safety=0.2, operations=[brk] if crushable else [], backend=backend)
+    mass0, n0 = float(p.mass.sum()), len(p)
+    sim.run(until=t_end)
+    return sim, brk, mass0, n0
+
+
+@pytest.fixture(scope="module")
+def crushed_bed():
+    return {b: _bed(b) for b in ("numpy", "numba")}
+
+
+def test_a_crushed_bed_keeps_its_mass_and_closes_its_ledger(crushed_bed, backend):
+    """T2, T10, T12: mass of the grains + fines = the initial mass; 13 more grains a break;
+    no grain below the comminution limit broke; the step stays at its fraction of the
+    critical step of the smallest fragment; the ledger closes with breakage booked."""
+    sim, brk, mass0, n0 = crushed_bed[backend]
+    breaks = len(brk.log)
+    assert breaks >= 3
+    assert len(sim.particles) == n0 + 13 * breaks
+    assert (sim.particles.mass.sum() + brk.mass_lost) / mass0 - 1 == pytest.approx(0, abs=1e-12)
+    assert sum(brk.log.mass_lost) == pytest.approx(brk.mass_lost, rel=1e-12)
+    assert min(brk.log.diameter) >= brk.comminution_limit
+    assert all(ratio >= 1.0 for ratio in brk.log.ratio)
+    assert sim.dt <= 0.2 * sim.dt_critical * (1 + 1e-9)
+    assert brk.dt_lowered >= 1
+    e = sim.energy()
+    assert e.breakage == pytest.approx(brk.energy, rel=1e-12)
+    # what the splits released (beyond the fines' share of the parents' motion and weight)
+    # is elastic energy and spin: never negative
+    assert brk.energy - brk.fines_energy >= 0.0
+    block_energy = 0.5 * 60.0 * 4.0**2
+    assert abs(e.error) < 2e-3 * block_energy
+
+
+def test_the_two_backends_break_the_same_grains(crushed_bed):
+    (_, a, _, _), (_, b, _, _) = crushed_bed["numpy"], crushed_bed["numba"]
+    assert a.log.parent == b.log.parent and a.log.step == b.log.step
+    assert a.log.ratio == pytest.approx(b.log.ratio, rel=1e-9)
+
+
+def test_breakage_is_the_same_on_any_number_of_threads():
+    """T13: one and two Numba threads give the same breakage log and the same grains."""
+    runs = []
+    for threads in (1, 2):
+        with at_most(threads):
+            sim, brk, _, _ = _bed("numba", t_end=0.006)
+        order = np.argsort(sim.particles.ids)
+        runs.append((brk.log.parent, brk.log.step, sim.particles.position[order]))
+    assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
+    assert np.array_equal(runs[0][2], runs[1][2])
+
+
+def test_unbreakable_grains_run_bit_for_bit_as_without_breakage():
+    """T11: sigma_lim,0 = inf, or a comminution limit above every grain, changes nothing."""
+    plain, _, _, _ = _bed("numba", t_end=0.004, crushable=False)
+    for kwargs in ({"sigma": math.inf}, {"d_lim": 1.0}):
+        sim, brk, _, _ = _bed("numba", t_end=0.004, **kwargs)
+        assert len(brk.log) == 0 and sim.step == plain.step
+        assert np.array_equal(sim.particles.position, plain.particles.position)
+        assert np.array_equal(sim.particles.velocity, plain.particles.velocity)
+
+
+def test_a_break_beyond_the_capacity_is_refused_by_name():
+    with pytest.raises(CapacityError, match="capacity of 50"):
+        _bed("numpy", capacity=50)
+
+
+def test_breakage_needs_a_hertzian_law():
+    from rockimpact.dem.laws import LinearCoulomb
+
+    p = ParticleState.spheres([(0, 0, 0.05)], 0.05, 2650.0)
+    sim = Simulation(p, LinearCoulomb(kn_over_d=9e7), planes=[Plane((0, 0, 0), (0, 0, 1))],
+                     operations=[Breakage(GrainStrength(1e9, 0.1), 0.01)])
+    with pytest.raises(ParameterError, match="Hertzian"):
+        sim.run(until=When(lambda s: True))
