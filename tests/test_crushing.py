@@ -295,3 +295,88 @@ def test_breakage_needs_a_hertzian_law():
                      operations=[Breakage(GrainStrength(1e9, 0.1), 0.01)])
     with pytest.raises(ParameterError, match="Hertzian"):
         sim.run(until=When(lambda s: True))
+
+
+def _scaled_bed(alpha, t_end=0.006):
+    """The bed of :func:`_bed` with every length scaled by ``alpha`` (grains, box, block,
+    d0, d_lim), masses by alpha^3 and time by alpha, without gravity (its rho g z would
+    not scale): velocities and stresses are the same at every alpha."""
+    rng = np.random.default_rng(2)
+    r = 0.05 * alpha
+    g = np.arange(4) * 2.02 * r + 1.01 * r
+    pos = np.array([(x, y, z) for x in g for y in g for z in g[:3]])
+    p = ParticleState.spheres(pos, r * (1 - 0.15 * rng.random(len(pos))), 2650.0)
+    side = 8.08 * r
+    block = BlockState(position=(side / 2, side / 2, 6.2 * r + 0.151 * alpha),
+                       velocity=(0, 0, -4.0), radius=0.15 * alpha, mass=60.0 * alpha**3)
+    brk = Breakage(GrainStrength(1.2e9, 0.1 * alpha, size_exp=0.3, variability=0.3),
+                   0.03 * alpha, seed=5)
+    sim = Simulation(p, HertzMindlin(young=E, poisson=NU, friction=0.3),
+                     planes=box_planes((0, 0, 0), (side, side, 2.0 * alpha)), block=block,
+                     gravity=(0, 0, 0), safety=0.2, operations=[brk], backend="numba")
+    sim.run(until=t_end * alpha)
+    return sim, brk
+
+
+def test_breakage_is_the_same_when_every_length_is_scaled_by_250():
+    """T9: the criterion is a stress. The bed and a copy 250 times larger (the paper's
+    upscaling of Fontainebleau sand), with time scaled alike, break the same grains at the
+    same steps, and their grains end at the same places over alpha, to round-off."""
+    (a, log_a), (b, log_b) = _scaled_bed(1.0), _scaled_bed(250.0)
+    assert len(log_a.log) >= 2
+    assert log_b.log.parent == log_a.log.parent and log_b.log.step == log_a.log.step
+    assert np.allclose(log_b.log.ratio, log_a.log.ratio, rtol=1e-8)
+    assert np.allclose(np.array(log_b.log.diameter) / 250.0, log_a.log.diameter, rtol=1e-12)
+    ia, ib = np.argsort(a.particles.ids), np.argsort(b.particles.ids)
+    assert np.allclose(b.particles.position[ib] / 250.0, a.particles.position[ia], rtol=0,
+                       atol=1e-9)
+    assert np.allclose(b.particles.velocity[ib], a.particles.velocity[ia], rtol=0, atol=1e-6)
+    assert b.dt / a.dt == pytest.approx(250.0, rel=1e-12)
+
+
+def test_the_criterion_kernels_agree_with_their_twins_and_with_brute_force():
+    """Each grain's (sigma_F / sigma_lim)^2 over its contacts with grains, planes, the block
+    and a facet wall: the Numba kernels, their NumPy twins, and a double loop agree."""
+    from rockimpact import FacetWall
+    from rockimpact.dem.kernels import crushing as fast
+    from rockimpact.dem.reference import crushing as spec
+
+    rng = np.random.default_rng(12)
+    n = 300
+    pos = rng.random((n, 3)) * (0.4, 0.4, 0.25)
+    p = ParticleState.spheres(pos, 0.02 + 0.01 * rng.random(n), 2650.0)
+    wall = FacetWall.rectangle((0, 0, 0), (0.4, 0, 0), (0, 0.4, 0), 3, 3)
+    block = BlockState(position=(0.2, 0.2, 0.41), velocity=(0, 0, 0), radius=0.15, mass=50.0)
+    sim = Simulation(p, HertzMindlin(young=E, poisson=NU), block=block, facet_walls=[wall],
+                     planes=[Plane((0, 0, 0.25), (0, 0, -1)), Plane((0, 0, 0), (1, 0, 0))],
+                     max_initial_overlap=3.0, backend="numpy")
+    p, c = sim.particles, sim.contacts
+    thr_grain, thr_rigid = rng.uniform(0.5, 2.0, n) * 1e-3, rng.uniform(0.5, 2.0, n) * 4e-3
+    out = []
+    for k in (fast, spec):
+        ratio = np.zeros(n)
+        k.pair_stress_ratio(p.position, p.radius, c.offsets, c.partners, c.t_offsets,
+                            c.t_pairs, thr_grain, ratio)
+        pairs_only = ratio.copy()
+        k.plane_stress_ratio(p.position, p.radius, sim.forces._plane_point,
+                             sim.forces._plane_normal, thr_rigid, ratio)
+        k.sphere_stress_ratio(p.position, p.radius, c.block_grains, block.position,
+                              block.radius, thr_rigid, ratio)
+        fc = c.facets[0]
+        k.facet_stress_ratio(p.position, p.radius, fc.grain, fc.facet, wall.vertices,
+                             wall.triangles, thr_rigid, ratio)
+        out.append((pairs_only, ratio))
+    assert np.array_equal(out[0][0] > 0, out[1][0] > 0)
+    assert np.allclose(out[0][0], out[1][0], rtol=1e-12, atol=0)
+    assert np.allclose(out[0][1], out[1][1], rtol=1e-12, atol=0)
+    brute = np.zeros(n)
+    for i in range(n):
+        for j in range(n):
+            d = p.radius[i] + p.radius[j] - np.linalg.norm(p.position[i] - p.position[j])
+            if i != j and d > 0:
+                r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j])
+                brute[i] = max(brute[i], d / r_eff / thr_grain[i])
+    assert (brute > 0).sum() > n // 3
+    assert np.allclose(out[1][0], brute, rtol=1e-12, atol=0)
+    # the walls and the block raised some grains' loading above their pairs'
+    assert (out[1][1] > out[1][0] * (1 + 1e-9)).sum() > 10

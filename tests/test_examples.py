@@ -124,3 +124,17 @@ def _paper_campaigns(m):
     # the passive one (the paper's Fig. 8); the coordination under the block falls
     assert m.under_k_min < 0.5 < 1.5 < m.beside_k_max
     assert max(m.coordination_min.values()) < 4.0
+
+
+@check("plot_07_grain_crushing")
+def _grain_crushing(m):
+    """The grain carries Hertz's force up to the analytic F_lim and no further (it breaks at
+    the first step past it), into 14 fragments keeping 52 % of its mass; what the fines
+    took is booked. The ledger closes to 1 % of what the break released: the fragments'
+    contacts start at a finite overlap at rest, and the first step's dashpots book that
+    jump to first order (0.24 % at safety 0.1, 1.0 % at 0.2)."""
+    assert m.PEAK == pytest.approx(m.F_LIM, rel=5e-3) and m.PEAK >= m.F_LIM * (1 - 1e-3)
+    assert m.report["breaks"] == 1 and len(m.sim.particles) == 1 + 14
+    assert m.report["fines_fraction"] == pytest.approx(1 - 2341 / 4500, rel=1e-6)
+    assert m.report["breakage_energy"] > 0
+    assert abs(m.sim.energy().error) < 1e-2 * m.report["breakage_energy"]

@@ -113,7 +113,7 @@ class Breakage(Operation):
     fines_energy : float
         The fines' share of it: the kinetic and potential energy of the mass they took [J].
     initial_mass : float
-        The grains' mass when breakage started [kg].
+        The mass of the grains (not of prescribed motion) when breakage started [kg].
     dt_lowered : int
         How many times a break lowered the time step.
     """
@@ -155,7 +155,7 @@ class Breakage(Operation):
         self._sigma[p.ids[order]] = self.strength.draw(2.0 * p.radius[order],
                                                        np.random.default_rng([self.seed, 0]))
         self._next_id = int(p.ids.max(initial=-1)) + 1
-        self.initial_mass = float(p.mass.sum())
+        self.initial_mass = float(p.mass[(p.flags & FIXED) == 0].sum())
         if self.capacity is None:
             self.capacity = 3 * len(p) + 1000
         if len(p) > self.capacity:
