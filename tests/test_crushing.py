@@ -15,6 +15,7 @@ from rockimpact.dem.crushing import (
     SPLITS, Breakage, CapacityError, GrainStrength, check_split_table, fragments, limit_force,
     random_rotation, retained_fraction, split_table,
 )
+from rockimpact.dem.checks import critical_time_step
 from rockimpact.dem.laws import HertzMindlin
 from rockimpact.dem.walls import Plane, box_planes
 from rockimpact.errors import ParameterError
@@ -205,7 +206,7 @@ def test_strength_inputs_are_checked():
 
 # ---------------------------------------------------------------- a bed under a block
 def _bed(backend, sigma=1.2e9, d_lim=0.03, capacity=None, seed=5, speed=4.0, t_end=0.01,
-         crushable=True):
+         crushable=True, preset_step=False):
     """48 grains (r = 0.0425-0.05 m) on a 4 x 4 x 3 lattice in a box, hit by a 60 kg block
     of R = 0.15 m at ``speed`` [m/s]; no dashpots (the ledger closes with friction alone)."""
     rng = np.random.default_rng(2)
@@ -218,9 +219,13 @@ def _bed(backend, sigma=1.2e9, d_lim=0.03, capacity=None, seed=5, speed=4.0, t_e
     block = BlockState(position=(side / 2, side / 2, 6.2 * r + 0.151), velocity=(0, 0, -speed),
                        radius=0.15, mass=60.0)
     brk = Breakage(GrainStrength(sigma, 0.1, size_exp=0.3, variability=0.3), d_lim,
-                   capacity=capacity, seed=seed)
+                   capacity=capacity, seed=seed, safety=0.2 if preset_step else None)
+    dt = None
+    if preset_step:  # the step of the smallest fragment breakage can make
+        dt = 0.2 * critical_time_step(law, brk.with_smallest_fragment(p), block=block)[0]
     sim = Simulation(p, law, planes=box_planes((0, 0, 0), (side, side, 2.0)), block=block,
-                     safety=0.2, operations=[brk] if crushable else [], backend=backend)
+                     dt=dt, safety=0.2, operations=[brk] if crushable else [],
+                     backend=backend)
     mass0, n0 = float(p.mass.sum()), len(p)
     sim.run(until=t_end)
     return sim, brk, mass0, n0
@@ -252,6 +257,16 @@ def test_a_crushed_bed_keeps_its_mass_and_closes_its_ledger(crushed_bed, backend
     assert brk.energy - brk.fines_energy >= 0.0
     block_energy = 0.5 * 60.0 * 4.0**2
     assert abs(e.error) < 2e-3 * block_energy
+
+
+def test_a_step_set_for_the_smallest_fragment_is_never_lowered():
+    """T12, the other way: a run whose step is set at the start from the smallest fragment
+    breakage can make (a far field's fixed step) keeps it through every break."""
+    sim, brk, _, _ = _bed("numba", preset_step=True, t_end=0.006)
+    assert len(brk.log) >= 2 and brk.dt_lowered == 0
+    r_min = float(sim.particles.radius.min())
+    assert r_min >= 0.2 * brk.comminution_limit / 2 * (1 - 1e-6)
+    assert sim.dt <= 0.2 * sim.dt_critical * (1 + 1e-9)
 
 
 def test_the_two_backends_break_the_same_grains(crushed_bed):

@@ -4,7 +4,9 @@ seeded scatter (:mod:`.strength`), split tables of inscribed fragments (:mod:`.s
 and the operation that breaks grains inside the step (:mod:`.breakage`)."""
 
 from .breakage import Breakage, BreakageLog, CapacityError
-from .splits import SPLITS, check_split_table, fragments, random_rotation, retained_fraction, split_table
+from .splits import (
+    SPLITS, check_split_table, fragments, random_rotation, retained_fraction, split_table,
+)
 from .strength import GrainStrength, limit_force, overlap_threshold
 
 __all__ = ["Breakage", "BreakageLog", "CapacityError", "GrainStrength", "SPLITS",

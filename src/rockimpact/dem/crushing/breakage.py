@@ -16,8 +16,9 @@ on the forces of the last step's end):
    lost (the fines' share of the parents' mass and motion, and what the inscribed
    fragments' smaller overlaps and lost springs released: never negative, crushing.md
    4.5), so that the balance stays closed;
-4. if the lightest fragment lowers the critical step, the step is lowered to keep the run's
-   fraction of it.
+4. if the lightest fragment lowers the critical step below dt / ``safety``, the step is
+   lowered to ``safety`` of it (a scene whose step must not change sets it at the start
+   from :meth:`Breakage.with_smallest_fragment`, and it is never lowered).
 
 Every random number is drawn from a stream keyed by (seed, grain id): the first grains'
 strengths by their ids, a parent's rotation and its fragments' strengths by the parent's
@@ -99,6 +100,9 @@ class Breakage(Operation):
         1,000 more).
     seed : int
         Seed of the strengths and rotations [-].
+    safety : float, optional
+        The largest fraction of the critical step the run may take after a break [-]
+        (default: the run's fraction when breakage starts).
     trigger : Trigger, optional
         When it checks; by default every step (loads ramp within a few hundred steps in an
         impact: a check every N steps would let them overshoot).
@@ -119,7 +123,8 @@ class Breakage(Operation):
     """
 
     def __init__(self, strength: GrainStrength, comminution_limit: float,
-                 split="hexlet-14", capacity: int | None = None, seed: int = 1, trigger=None):
+                 split="hexlet-14", capacity: int | None = None, seed: int = 1,
+                 safety: float | None = None, trigger=None):
         if not isinstance(strength, GrainStrength):
             raise ParameterError(f"strength must be a GrainStrength, got {type(strength).__name__}")
         check_positive("comminution_limit", comminution_limit, "m")
@@ -131,6 +136,10 @@ class Breakage(Operation):
         self.kept = retained_fraction(self.table)
         self.capacity = None if capacity is None else int(capacity)
         self.seed = int(seed)
+        if safety is not None and not 0.0 < safety <= 1.0:
+            raise ParameterError(f"safety must lie in (0, 1] (a fraction of the critical time "
+                                 f"step), got {safety:g} [-]")
+        self.safety = safety
         self.trigger = trigger
         self.log = BreakageLog()
         self.mass_lost = 0.0
@@ -158,21 +167,33 @@ class Breakage(Operation):
         self.initial_mass = float(p.mass[(p.flags & FIXED) == 0].sum())
         if self.capacity is None:
             self.capacity = 3 * len(p) + 1000
+        if self.safety is None:
+            self.safety = sim.dt / sim.dt_critical
         if len(p) > self.capacity:
             raise CapacityError(f"the run starts with {len(p)} grains, above the capacity "
                                 f"{self.capacity}")
 
     def smallest_fragment_radius(self, particles: ParticleState) -> float:
         """The smallest radius breakage can make from ``particles`` [m]: the smallest
-        fragment of the smallest grain that may break (at least ``d_lim``), or the smallest
-        grain if none may (to set the step at the start instead of lowering it)."""
+        fragment of a grain of the comminution limit (fragments break again, so some may
+        come as close to d_lim as the table allows), or the smallest grain if none may
+        break."""
         r = particles.radius
-        breakable = r[2.0 * r >= self.comminution_limit]
         smallest = float(r.min())
-        if breakable.size:
-            parent = max(0.5 * self.comminution_limit, float(breakable.min()))
-            smallest = min(smallest, parent * float(self.table[:, 3].min()))
+        if (2.0 * r >= self.comminution_limit).any():
+            smallest = min(smallest, 0.5 * self.comminution_limit * float(self.table[:, 3].min()))
         return smallest
+
+    def with_smallest_fragment(self, particles: ParticleState) -> ParticleState:
+        """``particles`` and the smallest fragment breakage can make from them, of the
+        densest grain's density: what sets the step at the start, so that no break lowers
+        it (:func:`~rockimpact.dem.checks.time_step_limits` of these)."""
+        r = self.smallest_fragment_radius(particles)
+        density = float(np.max(particles.mass / (4.0 / 3.0 * math.pi * particles.radius**3)))
+        fragment = ParticleState.spheres([particles.position[0]], r, density)
+        fragment.ids[:] = int(particles.ids.max()) + 1
+        return ParticleState(**{name: np.concatenate([value, getattr(fragment, name)])
+                                for name, value in vars(particles).items()})
 
     # ------------------------------------------------------------------ the criterion
     def stress_ratio(self, sim) -> np.ndarray:
@@ -226,14 +247,13 @@ class Breakage(Operation):
         added = self._fragments(p, rows)
         for r in rows:
             self._record(sim, p, r, ratio[r])
-        fraction = sim.dt / sim.dt_critical
         sim.replace_grains(~broken, added)
         booked = before - self._state_energy(sim)
         sim.ledger.book(breakage=booked)
         self.energy += booked
         self.fines_energy += fines
-        if sim.dt > fraction * sim.dt_critical * (1.0 + 1e-12):
-            sim.dt = fraction * sim.dt_critical
+        if sim.dt > self.safety * sim.dt_critical * (1.0 + 1e-12):
+            sim.dt = self.safety * sim.dt_critical
             self.dt_lowered += 1
 
     def _fragments(self, p: ParticleState, rows: np.ndarray) -> ParticleState:
