@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from helpers import SMALL_SCENE
 from rockimpact import Simulation
 from rockimpact.dem.crushing import (
     SPLITS, Breakage, CapacityError, GrainStrength, check_split_table, fragments, limit_force,
@@ -102,63 +103,73 @@ def test_a_split_raises_no_contact_overlap_or_elastic_energy(name):
 
 
 # ---------------------------------------------------------------- T6: the trigger
-class _LowerGrainOverlap(Recorder):
-    """The lowest grain's overlap with the floor z = 0 at each step's end [m]."""
+class _LowerContactOverlap(Recorder):
+    """The overlap of the grain with what lies under it (the floor z = 0, or the grain of
+    prescribed motion below) at each step's end [m]."""
 
-    def __init__(self):
-        self.steps, self.overlap = [], []
+    def __init__(self, below):
+        self.below, self.steps, self.overlap = below, [], []
 
     def record(self, snap):
         p = snap.particles
-        low = int(np.argmin(p.position[:, 2]))
+        i = int(np.flatnonzero(p.flags & FIXED == 0)[0])
+        if self.below is None:
+            overlap = p.radius[i] - p.position[i, 2]
+        else:
+            j = int(np.flatnonzero(p.ids == self.below)[0])
+            overlap = p.radius[i] + p.radius[j] - np.linalg.norm(p.position[i] - p.position[j])
         self.steps.append(snap.step)
-        self.overlap.append(float(p.radius[low] - p.position[low, 2]))
+        self.overlap.append(float(overlap))
 
 
-def _press(backend, sigma=2e9, r=0.05, speed=0.2):
-    """A grain on the floor z = 0 under a platen grain of its size (prescribed motion)
-    pressing down at ``speed`` [m/s]: the breakage, the overlaps, the step."""
+def _press(backend, below, sigma=2e9, r=0.05, speed=0.2):
+    """A grain of radius ``r`` on the floor z = 0 (``below`` = "floor") or on a fixed grain
+    of its size (``below`` = "grain"), under a platen grain of prescribed motion pressing down
+    at ``speed`` [m/s]. On the floor the platen is of radius 2r, so that the floor's contact
+    (the rigid E*) reaches F_lim first; between two grains of radius r both contacts reach it
+    together. Returns the breakage, the lower contact's overlaps and the step."""
     law = HertzMindlin(young=E, poisson=NU, friction=0.3, restitution=0.3)
-    p = ParticleState.spheres([(0, 0, r), (0, 0, 3 * r + 1e-4)], r, 2650.0, rotation=False)
+    if below == "floor":
+        p = ParticleState.spheres([(0, 0, r), (0, 0, 4 * r + 1e-4)], [r, 2 * r], 2650.0,
+                                  rotation=False)
+        planes, lower = [Plane((0, 0, 0), (0, 0, 1))], None
+    else:
+        p = ParticleState.spheres([(0, 0, 3 * r), (0, 0, 5 * r + 1e-4), (0, 0, r)], r,
+                                  2650.0, rotation=False)
+        p.flags[2] |= FIXED
+        planes, lower = [], 2
     p.flags[1] |= FIXED
     p.velocity[1] = (0, 0, -speed)
     brk = Breakage(GrainStrength(sigma, 0.1, size_exp=0.0, variability=0.0), 0.01,
-                   capacity=20, seed=3)
-    rec = _LowerGrainOverlap()
-    sim = Simulation(p, law, planes=[Plane((0, 0, 0), (0, 0, 1))], gravity=(0, 0, 0),
-                     safety=0.2, operations=[brk], recorders=[rec], backend=backend)
+                   capacity=30, seed=3)
+    rec = _LowerContactOverlap(lower)
+    sim = Simulation(p, law, planes=planes, gravity=(0, 0, 0), safety=0.2, operations=[brk],
+                     recorders=[rec], backend=backend)
     dt = sim.dt
     sim.run(until=When(lambda s: len(brk.log) > 0), max_steps=20000)
     return brk, rec, dt
 
 
-def test_a_grain_between_platens_breaks_at_the_analytic_force(backend):
-    """F_lim = pi^3 sigma^3 (3 r / (4 E*))^2 with E* = E / (1 - nu^2) against the rigid
-    floor, reached at the overlap r (3 pi sigma / (4 E*))^2 (crushing.md 3.1): the grain
-    breaks at the first step whose state reaches it, not one step later."""
+@pytest.mark.parametrize("below", ["floor", "grain"])
+def test_a_grain_between_platens_breaks_at_the_analytic_force(backend, below):
+    """F_lim = pi^3 sigma^3 (3 R* / (4 E*))^2, reached at the overlap R* (3 pi sigma /
+    (4 E*))^2 (crushing.md 3.1): on a rigid floor R* = r and E* = E / (1 - nu^2); on an
+    equal grain R* = r/2 and E* = E / (2 (1 - nu^2)), the same F_lim. The grain breaks at the
+    first step whose state reaches it, not one step later."""
     sigma, r, speed = 2e9, 0.05, 0.2
-    brk, rec, dt = _press(backend, sigma, r, speed)
+    brk, rec, dt = _press(backend, below, sigma, r, speed)
     assert len(brk.log) == 1 and brk.log.diameter[0] == pytest.approx(2 * r)
-    e_star = E / (1 - NU**2)
-    delta_lim = r * (3 * math.pi * sigma / (4 * e_star)) ** 2
-    f_lim = math.pi**3 * sigma**3 * (3 * r / (4 * e_star)) ** 2
-    assert limit_force(sigma, r, e_star) == pytest.approx(f_lim, rel=1e-12)
+    rigid = E / (1 - NU**2)
+    r_eff, e_star = (r, rigid) if below == "floor" else (r / 2, rigid / 2)
+    delta_lim = r_eff * (3 * math.pi * sigma / (4 * e_star)) ** 2
+    f_lim = math.pi**3 * sigma**3 * (3 * r / (4 * rigid)) ** 2  # the floor's, in both
+    assert limit_force(sigma, r_eff, e_star) == pytest.approx(f_lim, rel=1e-12)
     k = rec.steps.index(brk.log.step[0])  # the state the break was decided on
     assert rec.overlap[k] >= delta_lim > rec.overlap[k - 1]
     increment = speed * dt  # the platen's travel in a step
     assert rec.overlap[k] - delta_lim <= increment
-    force = 4 / 3 * e_star * math.sqrt(r) * rec.overlap[k] ** 1.5
+    force = 4 / 3 * e_star * math.sqrt(r_eff) * rec.overlap[k] ** 1.5
     assert force == pytest.approx(f_lim, rel=1.5 * increment / delta_lim)
-
-
-def test_an_equal_grain_pair_breaks_at_the_force_of_a_rigid_platen():
-    """For two equal grains, R* = r/2 and E* = E / (2 (1 - nu^2)): (R*/E*)^2 is that of a
-    grain on a rigid platen, so F_lim is the same (crushing.md 3.1)."""
-    law = HertzMindlin(young=E, poisson=NU)
-    e_grain, e_rigid = law.effective_moduli("grain")[0], law.effective_moduli("rigid")[0]
-    assert e_rigid == pytest.approx(2 * e_grain, rel=1e-12)
-    assert limit_force(1e9, 0.025, e_grain) == pytest.approx(limit_force(1e9, 0.05, e_rigid),
-                                                             rel=1e-12)
 
 
 # ---------------------------------------------------------------- T7, T8: strengths
@@ -206,9 +217,10 @@ def test_strength_inputs_are_checked():
 
 # ---------------------------------------------------------------- a bed under a block
 def _bed(backend, sigma=1.2e9, d_lim=0.03, capacity=None, seed=5, speed=4.0, t_end=0.01,
-         crushable=True, preset_step=False):
+         crushable=True, preset_step=False, sideways=0.0):
     """48 grains (r = 0.0425-0.05 m) on a 4 x 4 x 3 lattice in a box, hit by a 60 kg block
-    of R = 0.15 m at ``speed`` [m/s]; no dashpots (the ledger closes with friction alone)."""
+    of R = 0.15 m at ``speed`` [m/s] down (and ``sideways``, half of it across [m/s]); no
+    dashpots (the ledger closes with friction alone)."""
     rng = np.random.default_rng(2)
     r = 0.05
     g = np.arange(4) * 2.02 * r + 1.01 * r
@@ -216,19 +228,39 @@ def _bed(backend, sigma=1.2e9, d_lim=0.03, capacity=None, seed=5, speed=4.0, t_e
     p = ParticleState.spheres(pos, r * (1 - 0.15 * rng.random(len(pos))), 2650.0)
     law = HertzMindlin(young=E, poisson=NU, friction=0.3)
     side = 8.08 * r
-    block = BlockState(position=(side / 2, side / 2, 6.2 * r + 0.151), velocity=(0, 0, -speed),
+    block = BlockState(position=(side / 2, side / 2, 6.2 * r + 0.151),
+                       velocity=(sideways, 0.5 * sideways, -speed),
                        radius=0.15, mass=60.0)
     brk = Breakage(GrainStrength(sigma, 0.1, size_exp=0.3, variability=0.3), d_lim,
                    capacity=capacity, seed=seed, safety=0.2 if preset_step else None)
     dt = None
     if preset_step:  # the step of the smallest fragment breakage can make
         dt = 0.2 * critical_time_step(law, brk.with_smallest_fragment(p), block=block)[0]
+    mass0, n0 = float(p.mass.sum()), len(p)
+    watch = _Watch(brk, mass0)
     sim = Simulation(p, law, planes=box_planes((0, 0, 0), (side, side, 2.0)), block=block,
                      dt=dt, safety=0.2, operations=[brk] if crushable else [],
-                     backend=backend)
-    mass0, n0 = float(p.mass.sum()), len(p)
+                     recorders=[watch], backend=backend)
     sim.run(until=t_end)
-    return sim, brk, mass0, n0
+    return sim, brk, mass0, n0, watch
+
+
+class _Watch(Recorder):
+    """At every step's end: the grains' and fines' mass against the initial mass [-], and the
+    step just taken over the lightest grain's critical step (the grains it moved: a break
+    at its start made them) [-]."""
+
+    def __init__(self, breakage, mass0):
+        self.breakage, self.mass0 = breakage, mass0
+        self.mass_error, self.step_over_critical = [], []
+        self.law = HertzMindlin(young=E, poisson=NU, friction=0.3)
+
+    def record(self, snap):
+        p = snap.particles
+        self.mass_error.append(abs((p.mass.sum() + self.breakage.mass_lost) / self.mass0 - 1))
+        light = int(np.argmin(p.mass))
+        critical = self.law.critical_time_step(float(p.radius[light]), float(p.mass[light]))
+        self.step_over_critical.append(snap.dt / critical)
 
 
 @pytest.fixture(scope="module")
@@ -237,10 +269,18 @@ def crushed_bed():
 
 
 def test_a_crushed_bed_keeps_its_mass_and_closes_its_ledger(crushed_bed, backend):
-    """T2, T10, T12: mass of the grains + fines = the initial mass; 13 more grains a break;
-    no grain below the comminution limit broke; the step stays at its fraction of the
-    critical step of the smallest fragment; the ledger closes with breakage booked."""
-    sim, brk, mass0, n0 = crushed_bed[backend]
+    """T2, T5, T10-T12: mass of the grains + fines = the initial mass at every step; 13 more
+    grains a break; no grain below the comminution limit broke, nor a fragment in the step
+    it was made; every step ran at most at its fraction of the critical step of the grains
+    it moved; no breaking step released a negative energy; the ledger closes with
+    breakage booked."""
+    sim, brk, mass0, n0, watch = crushed_bed[backend]
+    assert max(watch.mass_error) < 1e-12
+    assert max(watch.step_over_critical) <= 0.2 * (1 + 1e-9)
+    assert all(born < step for born, step in zip(brk.log.born, brk.log.step))
+    assert any(born >= 0 for born in brk.log.born)  # fragments broke again
+    scale = max(abs(e) for _, e in brk.releases)
+    assert min(e for _, e in brk.releases) >= -1e-9 * scale
     breaks = len(brk.log)
     assert breaks >= 3
     assert len(sim.particles) == n0 + 13 * breaks
@@ -262,7 +302,7 @@ def test_a_crushed_bed_keeps_its_mass_and_closes_its_ledger(crushed_bed, backend
 def test_a_step_set_for_the_smallest_fragment_is_never_lowered():
     """T12, the other way: a run whose step is set at the start from the smallest fragment
     breakage can make (a far field's fixed step) keeps it through every break."""
-    sim, brk, _, _ = _bed("numba", preset_step=True, t_end=0.006)
+    sim, brk, _, _, _ = _bed("numba", preset_step=True, t_end=0.006)
     assert len(brk.log) >= 2 and brk.dt_lowered == 0
     r_min = float(sim.particles.radius.min())
     assert r_min >= 0.2 * brk.comminution_limit / 2 * (1 - 1e-6)
@@ -270,17 +310,22 @@ def test_a_step_set_for_the_smallest_fragment_is_never_lowered():
 
 
 def test_the_two_backends_break_the_same_grains(crushed_bed):
-    (_, a, _, _), (_, b, _, _) = crushed_bed["numpy"], crushed_bed["numba"]
+    (_, a, _, _, _), (_, b, _, _, _) = crushed_bed["numpy"], crushed_bed["numba"]
     assert a.log.parent == b.log.parent and a.log.step == b.log.step
     assert a.log.ratio == pytest.approx(b.log.ratio, rel=1e-9)
 
 
 def test_breakage_is_the_same_on_any_number_of_threads():
     """T13: one and two Numba threads give the same breakage log and the same grains."""
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs two Numba threads (NUMBA_NUM_THREADS)")
     runs = []
     for threads in (1, 2):
         with at_most(threads):
-            sim, brk, _, _ = _bed("numba", t_end=0.006)
+            assert numba.get_num_threads() == threads
+            sim, brk, _, _, _ = _bed("numba", t_end=0.006)
         order = np.argsort(sim.particles.ids)
         runs.append((brk.log.parent, brk.log.step, sim.particles.position[order]))
     assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
@@ -289,9 +334,9 @@ def test_breakage_is_the_same_on_any_number_of_threads():
 
 def test_unbreakable_grains_run_bit_for_bit_as_without_breakage():
     """T11: sigma_lim,0 = inf, or a comminution limit above every grain, changes nothing."""
-    plain, _, _, _ = _bed("numba", t_end=0.004, crushable=False)
+    plain, _, _, _, _ = _bed("numba", t_end=0.004, crushable=False)
     for kwargs in ({"sigma": math.inf}, {"d_lim": 1.0}):
-        sim, brk, _, _ = _bed("numba", t_end=0.004, **kwargs)
+        sim, brk, _, _, _ = _bed("numba", t_end=0.004, **kwargs)
         assert len(brk.log) == 0 and sim.step == plain.step
         assert np.array_equal(sim.particles.position, plain.particles.position)
         assert np.array_equal(sim.particles.velocity, plain.particles.velocity)
@@ -395,3 +440,80 @@ def test_the_criterion_kernels_agree_with_their_twins_and_with_brute_force():
     assert np.allclose(out[1][0], brute, rtol=1e-12, atol=0)
     # the walls and the block raised some grains' loading above their pairs'
     assert (out[1][1] > out[1][0] * (1 + 1e-9)).sum() > 10
+
+
+# ---------------------------------------------------------------- the crushable impact
+#: The small impact scene (tests/helpers.py) from 4 m straight down, on Hertzian grains of
+#: G = 1 GPa (so that they pluviate in seconds) that break at 0.4 GPa
+CRUSHABLE = {"height": 4.0, "theta0": 0.0, "contact": "hertz", "grain_shear_modulus": 1e9,
+             "crushable": 1, "sigma_lim0": 0.4e9, "strength_d0": 0.09,
+             "comminution_limit": 0.04}
+
+
+def test_crushable_grains_soften_the_impact_and_report_their_breaks(stratum_cache,
+                                                                     monkeypatch):
+    """A 60 kg block from 4 m on 1,000 Hertzian grains (G = 1 GPa) that break at 0.4 GPa,
+    against the same packing unbreakable: the crushed stratum decelerates the block less
+    and lets it in further (the trend of the paper's Fig. 15); the report counts the
+    breaks, the fines and the grading, the grains gained 13 a break, and the coupled ledger
+    closes with the breakage booked."""
+    import tomllib
+
+    from rockimpact.scenes import impact as im
+
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    data = {**tomllib.loads(SMALL_SCENE), **CRUSHABLE}
+    runs = {c: im.run(im.ImpactScene.from_dict({**data, "crushable": c})) for c in (1, 0)}
+    crushed, rigid = runs[1], runs[0]
+    b = crushed.report["breakage"]
+    assert b["breaks"] >= 3 and "breakage" not in rigid.report
+    assert crushed.report["n_grains"] == rigid.report["n_grains"] + 13 * b["breaks"]
+    assert b["dt_lowered"] == 0 and 0 < b["fines_fraction"] < 0.05
+    assert b["d50_after"] < b["d50_before"] and b["d10_after"] < b["d10_before"]
+    assert crushed.report["energy"]["breakage"] == pytest.approx(b["breakage_energy"])
+    assert abs(crushed.summary.energy_error) < 0.02
+    assert crushed.summary.a_z_peak_g < 0.95 * rigid.summary.a_z_peak_g
+    assert crushed.summary.u_z_max > 1.1 * rigid.summary.u_z_max
+    with pytest.raises(ParameterError, match="needs contact = 'hertz'"):
+        im.ImpactScene.from_dict({**data, "contact": "linear"})
+
+
+def _histories(sim):
+    """Every tangential history by grain ids: pairs {(id, id): s}, planes {id: s}, block."""
+    p, c = sim.particles, sim.contacts
+    ids = p.ids
+    rows = c.pair_rows()
+    pairs = {tuple(sorted((int(ids[i]), int(ids[j])))): c.shear[k].copy()
+             for k, (i, j) in enumerate(zip(rows, c.partners)) if np.any(c.shear[k])}
+    planes = {int(ids[i]): c.plane_shear[i].copy() for i in range(len(p))
+              if np.any(c.plane_shear[i])}
+    block = {int(ids[g]): c.block_shear[k].copy() for k, g in enumerate(c.block_grains)
+             if np.any(c.block_shear[k])}
+    return pairs, planes, block
+
+
+def test_replacing_grains_keeps_the_other_grains_histories(backend):
+    """Simulation.replace_grains: the grains kept keep every spring (with each other, the
+    planes and the block), those of the grains gone go, the new grains start without any;
+    the buffers follow the new number of grains."""
+    sim, _, _, _, _ = _bed(backend, t_end=0.006, crushable=False, sideways=2.0)
+    before = _histories(sim)
+    assert before[0] and before[2]  # springs on pairs and the block (the planes' may be none)
+    p = sim.particles
+    gone = int(p.ids[np.argmax(p.position[:, 2])])  # a grain under the block
+    keep = p.ids != gone
+    new = ParticleState.spheres([(0.2, 0.2, 1.5)], 0.03, 2650.0)
+    new.ids[:] = 1000
+    sim.replace_grains(keep, new)
+    pairs, planes, block = _histories(sim)
+    for kept, now in zip(before, (pairs, planes, block)):
+        expect = {k: v for k, v in kept.items() if gone not in np.atleast_1d(k)}
+        assert set(now) <= set(expect) and len(now) >= 0.9 * len(expect)
+        for k, v in now.items():  # re-projected on the contact planes: round-off
+            assert np.allclose(v, expect[k], rtol=1e-9, atol=1e-15)
+    assert not any(1000 in k for k in pairs) and 1000 not in planes and 1000 not in block
+    n = len(sim.particles)
+    assert n == len(p) and sim.forces.ext_force.shape == (n, 3)
+    assert sim.contacts.plane_shear.shape[0] == n
+    sim.run(until=sim.time + 1e-4)  # and the run goes on
+    assert np.isfinite(sim.particles.position).all()

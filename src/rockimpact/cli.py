@@ -133,6 +133,8 @@ def _impact_scene(args):
     if args.theta is not None:
         check_theta0_degrees("--theta", args.theta)
         overrides["theta0"] = math.radians(args.theta)
+    if args.crushable:
+        overrides.update(contact="hertz", crushable=1)
     if args.scene:
         return im.ImpactScene.from_toml(args.scene, args.scale, **overrides)
     return im.ImpactScene.from_dict({}, args.scale, **overrides)
@@ -150,7 +152,8 @@ def _restarted_scene(args):
     given = [flag for flag, value in (("a scene file", args.scene), ("--scale", args.scale),
                                       ("--height", args.height), ("--theta", args.theta),
                                       ("--farfield", args.farfield), ("--stratum", args.stratum),
-                                      ("--paraview", args.paraview or None)) if value]
+                                      ("--paraview", args.paraview or None),
+                                      ("--crushable", args.crushable or None)) if value]
     if given:
         raise ParameterError(f"--restart goes on with the run of its checkpoint, whose scene it "
                              f"holds: give no {', '.join(given)}")
@@ -563,9 +566,13 @@ def main(argv=None) -> int:
                     "for what it leaves out")
     im.add_argument("--height", type=float, default=None, help="fall height H [m] (4.9)")
     im.add_argument("--theta", type=float, default=None, help="inclination theta0 [deg] (0)")
-    im.add_argument("--scale", choices=["demo", "paper"], default=None,
-                    help="DEM box and far field: the paper's (4 m, L = 6 m; the default) or a "
-                    "small demo; overrides the file's")
+    im.add_argument("--scale", choices=["demo", "paper", "appendix-b"], default=None,
+                    help="DEM box and far field: the paper's (4 m, L = 6 m; the default), a "
+                    "small demo, or the paper's Appendix B (crushable grains, b = 3 m, "
+                    "E = 150 MPa); overrides the file's")
+    im.add_argument("--crushable", action="store_true", help="crushable Hertz-Mindlin grains "
+                    "(scene keys contact = 'hertz', crushable = 1; their parameters from the "
+                    "scene file)")
     im.add_argument("--farfield", choices=far_field_names(), default=None,
                     help="far-field backend: " + "; ".join(
                         f"{b.name}: {b.summary}" for b in far_field_backends()))

@@ -125,7 +125,9 @@ class Simulation:
     Parameters
     ----------
     particles : ParticleState
-        The grains (changed in place; re-sorted in space at neighbour rebuilds).
+        The grains (changed in place; re-sorted in space at neighbour rebuilds; replaced by
+        a new state when grains come or go, :meth:`replace_grains`: read
+        ``sim.particles`` again after a step).
     law : ContactLaw
         Contact law of every contact (grain-grain, grain-wall, grain-block); by default the
         paper's (K_n/D50 = 90 MPa, k_t/k_n = 0.25, mu = 0.35, no dashpots).
@@ -453,7 +455,6 @@ class Simulation:
                               RuntimeWarning, stacklevel=3)
 
     def _one_step(self) -> None:
-        dt = self.dt
         clock = _time.perf_counter
         spent = self.phase_seconds
         t0 = clock()
@@ -464,6 +465,7 @@ class Simulation:
                 fired = True
         if fired:
             self.refresh()
+        dt = self.dt  # after the operations: one may have lowered it (breakage)
         t1 = clock()
         moved = self.integrator.first_half(dt, self.particles, self.contacts, self.block,
                                            self.facet_walls, self.step + 1)

@@ -31,7 +31,7 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from ..errors import ParameterError
@@ -216,7 +216,7 @@ class Campaign:
 def run_key(model: str, scene: ImpactScene) -> str:
     """``<model>-<hash>``: the hash of what the run depends on (every scene value for a DEM-FE
     run, the launch and the block for BIMPAM; SI, JSON with sorted keys)."""
-    values = asdict(scene)
+    values = scene.identity()
     if model == "bimpam":
         values = {k: values[k] for k in BIMPAM_KEYS}
     text = json.dumps({"model": model, "scene": values}, sort_keys=True, default=float)

@@ -43,7 +43,10 @@ class EnergyBudget:
 
 class GrainLedger:
     """The booked terms of the ledger: friction and damping dissipated [J], work of walls and
-    of grains of prescribed motion on the grains [J], and the balance at the start."""
+    of grains of prescribed motion on the grains [J], the energy taken by breakage [J], and the
+    balance at the start."""
+
+    breakage = 0.0  # a ledger pickled before breakage was booked reads back with none
 
     def __init__(self, kernels):
         self.kernels = kernels  # grain_energies: Numba (dem.kernels), or its NumPy twin
@@ -81,7 +84,7 @@ class GrainLedger:
             rot += 0.5 * block.inertia * float(block.angular_velocity @ block.angular_velocity)
             pot -= block.mass * float(block.position @ gravity)
         budget = EnergyBudget(kin, rot, elastic, pot, self.friction, self.damping,
-                              self.wall_work, getattr(self, "breakage", 0.0))
+                              self.wall_work, self.breakage)
         if self.start is not None:
             budget.error = budget.balance - self.start
         return budget

@@ -37,7 +37,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .. import constants
-from ..dem.laws import LinearCoulomb
+from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import ParameterError, RockImpactError, check_nonnegative, check_positive
 from ..measure.sphere import measure_sphere
@@ -167,6 +167,11 @@ class Pluviation(Generator):
         grain, in units of m_mean g D50 [-]; 0 never raises it.
     lock_friction : float
         Friction of the final settling [-].
+    young : float, optional
+        If given, the grains' contacts are Hertz-Mindlin of this Young's modulus [Pa] (and
+        ``poisson``) instead of the linear law of ``kn_over_d`` and ``kt_ratio``.
+    poisson : float
+        Poisson's ratio of the Hertz-Mindlin grains [-].
     """
 
     psd: PSD
@@ -184,6 +189,8 @@ class Pluviation(Generator):
     skin_ratio: float = 0.3
     lock_level: float = 1e-3
     lock_friction: float = constants.FRICTION
+    young: float | None = None
+    poisson: float = 0.25
 
     def __post_init__(self):
         lx, ly, lz = (float(v) for v in self.size)
@@ -199,6 +206,8 @@ class Pluviation(Generator):
         check_nonnegative("lock_level", self.lock_level, "-")
         check_nonnegative("lock_friction", self.lock_friction, "-")
         check_positive("skin_ratio", self.skin_ratio, "-")
+        if self.young is not None:
+            _ = self.law()  # E and nu checked by the law, with their units
         if not 0.0 < self.safety < 1.0:
             raise ParameterError(f"safety must lie in (0, 1) (a fraction of the critical time "
                                  f"step; a dense bed breaks at 1.0-1.1), got {self.safety:g} [-]")
@@ -214,20 +223,43 @@ class Pluviation(Generator):
         """Everything that defines the packing (the cache key with the seed), the algorithm's
         version among it."""
         out = asdict(self)
+        for name in ("young", "poisson") if self.young is None else ("kn_over_d", "kt_ratio"):
+            del out[name]  # the keys of the law it does not use (the linear strata's as before)
         out["algorithm"] = self.ALGORITHM
         out["psd"] = {"d50": self.psd.d50, "cu": self.psd.cu}
         out["size"] = [float(v) for v in self.size]
         return out
+
+    def law(self):
+        """The deposition's law: linear, or Hertz-Mindlin if ``young`` is given, with friction
+        mu0 and half-step dashpots of ``restitution``."""
+        if self.young is not None:
+            return HertzMindlin(young=self.young, poisson=self.poisson, friction=self.friction,
+                                restitution=self.restitution, dashpot="half-step")
+        return self._linear_law()
+
+    def _linear_law(self) -> LinearCoulomb:
+        """The linear law of ``kn_over_d`` (the law the estimate was fitted with)."""
+        return LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
+                             friction=self.friction, restitution=self.restitution,
+                             dashpot="half-step")
 
     def estimate(self, seed: int) -> tuple[int, float]:
         """(grains, seconds): how many grains :meth:`generate` rains for ``seed``, and roughly
         how long it takes on two cores, t ~ 1.38 N (2.5 ms + N 60 ns) (fitted to 10,937
         grains in 35 s and 140,775 in 26 min on a 2-vCPU AMD EPYC in a slow hour, 2026-12-17,
         by algorithm 3; algorithm 4 took 1.35-1.43 times as long on the demo's box,
-        2026-12-19; the deeper the box, the longer each grain falls)."""
+        2026-12-19; the deeper the box, the longer each grain falls); Hertz-Mindlin grains
+        take as many more steps as their critical step is shorter than the linear law's."""
         lx, ly, lz = (float(v) for v in self.size)
         n = len(self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, np.random.default_rng(seed)))
-        return n, 1.38 * n * (2.5e-3 + 6e-8 * n)
+        seconds = 1.38 * n * (2.5e-3 + 6e-8 * n)
+        if self.young is not None:  # as many more steps as Hertz's step is shorter
+            r = 0.5 * self.psd.d_min
+            m = 4.0 / 3.0 * math.pi * r**3 * self.density
+            seconds *= (self._linear_law().critical_time_step(r, m)
+                        / self.law().critical_time_step(r, m))
+        return n, seconds
 
     def generate(self, seed: int, progress: bool = False):
         """(ParticleState, PluviationReport) for random ``seed``."""
@@ -244,9 +276,7 @@ class Pluviation(Generator):
         hopper = _Hopper(speed, 0.5 * self.psd.d_max, 0.3 * speed)
         # the dashpots are a device of the deposition: the half-step ones, cheaper and more
         # stable than the second-order ones, which would take 1.6x the steps at 1.25x the cost
-        law = LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
-                            friction=self.friction, restitution=self.restitution,
-                            dashpot="half-step")
+        law = self.law()
         m_g_d = float(np.mean(grains.mass)) * G * self.psd.d50
         lock = _Lock(hopper, self.lock_level * m_g_d, self.lock_friction)
         sim = Simulation(grains, law, planes=box_planes((0, 0, 0), (lx, ly, 1e3)),

@@ -15,10 +15,11 @@ from ..triggers import Every, Trigger
 from .sphere import measure_spheres
 
 #: Energy table [J]: time [s], kinetic (translational), rotational, elastic (contacts),
-#: gravity potential, friction and damping dissipation, work of moving walls, and the
-#: ledger's error (drift of the balance since the start).
+#: gravity potential, friction and damping dissipation, work of moving walls, the energy
+#: breakage took (:mod:`rockimpact.dem.crushing`), and the ledger's error (drift of the
+#: balance since the start).
 ENERGY_COLUMNS = ("t", "kinetic", "rotational", "elastic", "potential", "friction", "damping",
-                  "wall_work", "error")
+                  "wall_work", "breakage", "error")
 
 
 class BlockRecorder(Recorder):
@@ -54,7 +55,7 @@ class EnergyRecorder(Recorder):
     def record(self, snapshot) -> None:
         e = snapshot.energy()
         self.table.append(snapshot.time, e.kinetic, e.rotational, e.elastic, e.potential,
-                          e.friction, e.damping, e.wall_work, e.error)
+                          e.friction, e.damping, e.wall_work, e.breakage, e.error)
 
 
 class ProbeRecorder(Recorder):

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import ParameterError, RockImpactError, check_positive
+from ...errors import ParameterError, RockImpactError, TimeStepError, check_positive
 from ...flags import FIXED
 from ...roles import Operation
 from ...state import ParticleState
@@ -43,6 +43,19 @@ from .strength import GrainStrength, overlap_threshold
 
 #: The kernels of the criterion by backend
 CRITERION = {"numba": numba_criterion, "numpy": numpy_criterion}
+
+
+def grading(diameter, mass, fines_mass: float = 0.0, fines_below: float = 0.0) -> dict:
+    """D10, D50, D60 by mass [m] of grains of ``diameter`` [m] and ``mass`` [kg], with
+    ``fines_mass`` [kg] counted as finer than ``fines_below`` [m] (spread uniformly by mass
+    over 0 to ``fines_below``: the fines are below the model's resolution), and the fines'
+    fraction of the mass [-]."""
+    order = np.argsort(diameter)
+    d = np.concatenate([[0.0, fines_below], np.asarray(diameter, dtype=np.float64)[order]])
+    cum = np.concatenate([[0.0, fines_mass], fines_mass + np.cumsum(np.asarray(mass)[order])])
+    passing = cum / cum[-1]
+    at = {f"d{p}": float(np.interp(p / 100.0, passing, d)) for p in (10, 50, 60)}
+    return {**at, "fines_fraction": float(fines_mass / cum[-1])}
 
 
 class CapacityError(RockImpactError):
@@ -68,6 +81,8 @@ class BreakageLog:
         Its strength [Pa].
     mass_lost : list of float
         The mass the split gave to the fines [kg].
+    born : list of int
+        The step the broken grain was made in (-1: one of the first grains).
     """
 
     time: list = field(default_factory=list)
@@ -77,6 +92,7 @@ class BreakageLog:
     ratio: list = field(default_factory=list)
     sigma_lim: list = field(default_factory=list)
     mass_lost: list = field(default_factory=list)
+    born: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.parent)
@@ -116,6 +132,9 @@ class Breakage(Operation):
         What the breaks took from the grains' energy [J] (the ledger's ``breakage``).
     fines_energy : float
         The fines' share of it: the kinetic and potential energy of the mass they took [J].
+    releases : list of (int, float)
+        Each breaking step and what its splits released beyond the fines' share [J]: the
+        contacts' elastic energy and the spin, never negative (crushing.md 4.5).
     initial_mass : float
         The mass of the grains (not of prescribed motion) when breakage started [kg].
     dt_lowered : int
@@ -146,8 +165,11 @@ class Breakage(Operation):
         self.energy = 0.0
         self.fines_energy = 0.0
         self.initial_mass = None
+        self.grading_before = None
         self.dt_lowered = 0
-        self._sigma = None  # strength by grain id [Pa]
+        self.releases = []
+        self._sigma = None  # strength by grain id [Pa] (NaN: not drawn yet)
+        self._born = None  # the step each grain id was made in (-1: the first grains)
         self._next_id = 0
 
     # ------------------------------------------------------------------ set-up
@@ -160,11 +182,15 @@ class Breakage(Operation):
         if p.ids.min(initial=0) < 0:
             raise ParameterError("breakage keys its strengths by grain id: ids must be >= 0")
         order = np.argsort(p.ids)
-        self._sigma = np.full(int(p.ids.max(initial=-1)) + 1, np.inf)
+        self._sigma = np.full(int(p.ids.max(initial=-1)) + 1, np.nan)
+        self._born = np.full(self._sigma.size, -1, dtype=np.int64)
         self._sigma[p.ids[order]] = self.strength.draw(2.0 * p.radius[order],
                                                        np.random.default_rng([self.seed, 0]))
         self._next_id = int(p.ids.max(initial=-1)) + 1
-        self.initial_mass = float(p.mass[(p.flags & FIXED) == 0].sum())
+        free = (p.flags & FIXED) == 0
+        self.initial_mass = float(p.mass[free].sum())
+        #: The grains' D10, D50, D60 when breakage started [m]
+        self.grading_before = grading(2.0 * p.radius[free], p.mass[free])
         if self.capacity is None:
             self.capacity = 3 * len(p) + 1000
         if self.safety is None:
@@ -202,7 +228,7 @@ class Breakage(Operation):
             self._start(sim)
         k = CRITERION[sim.backend]
         p, c = sim.particles, sim.contacts
-        sigma = self._sigma[p.ids]
+        sigma = self._strengths(p)
         e_grain, _ = sim.law.effective_moduli("grain")
         e_rigid, _ = sim.law.effective_moduli("rigid")
         thr_grain, thr_rigid = overlap_threshold(sigma, e_grain), overlap_threshold(sigma, e_rigid)
@@ -225,6 +251,24 @@ class Breakage(Operation):
         """The strengths sigma_lim of the grains of ``ids`` [Pa]."""
         return self._sigma[np.asarray(ids)]
 
+    def _strengths(self, p: ParticleState) -> np.ndarray:
+        """The grains' strengths [Pa]; grains that other code added since get theirs now,
+        each from a stream keyed by its id."""
+        self._grow(int(p.ids.max(initial=-1)) + 1)
+        sigma = self._sigma[p.ids]
+        for r in np.flatnonzero(np.isnan(sigma)):
+            rng = np.random.default_rng([self.seed, 2, int(p.ids[r])])
+            sigma[r] = self._sigma[p.ids[r]] = self.strength.draw(2.0 * p.radius[r], rng)[0]
+        self._next_id = max(self._next_id, self._sigma.size)
+        return sigma
+
+    def _grow(self, size: int) -> None:
+        """Room in the by-id arrays for ids below ``size``."""
+        if size > self._sigma.size:
+            extra = size - self._sigma.size
+            self._sigma = np.concatenate([self._sigma, np.full(extra, np.nan)])
+            self._born = np.concatenate([self._born, np.full(extra, -1, dtype=np.int64)])
+
     # ------------------------------------------------------------------ the break
     def apply(self, sim) -> None:
         ratio = self.stress_ratio(sim)
@@ -244,7 +288,7 @@ class Breakage(Operation):
                 "capacity (or a larger comminution_limit)")
         before = self._state_energy(sim)
         fines = self._fines_energy(sim, rows)
-        added = self._fragments(p, rows)
+        added = self._fragments(p, rows, sim.step)
         for r in rows:
             self._record(sim, p, r, ratio[r])
         sim.replace_grains(~broken, added)
@@ -252,12 +296,19 @@ class Breakage(Operation):
         sim.ledger.book(breakage=booked)
         self.energy += booked
         self.fines_energy += fines
+        self.releases.append((sim.step, booked - fines))
         if sim.dt > self.safety * sim.dt_critical * (1.0 + 1e-12):
+            if sim.farfield is not None:  # its integrator and its subcycles keep one step
+                raise TimeStepError(
+                    f"a fragment of the grains broken at step {sim.step} lowers the critical "
+                    f"step to {sim.dt_critical:.4g} s ({sim.dt_critical_component}), and "
+                    f"dt = {sim.dt:.4g} s is above {self.safety:g} of it; a far field keeps "
+                    "its step: set dt at the start from Breakage.with_smallest_fragment")
             sim.dt = self.safety * sim.dt_critical
             self.dt_lowered += 1
 
-    def _fragments(self, p: ParticleState, rows: np.ndarray) -> ParticleState:
-        """The fragments of grains ``rows``, with new ids and strengths."""
+    def _fragments(self, p: ParticleState, rows: np.ndarray, step: int) -> ParticleState:
+        """The fragments of grains ``rows`` made at ``step``, with new ids and strengths."""
         n_frag = self.table.shape[0]
         parts = {name: [] for name in ("position", "radius", "velocity", "omega", "flags",
                                        "density")}
@@ -278,9 +329,9 @@ class Breakage(Operation):
         n = mass.shape[0]
         ids = np.arange(self._next_id, self._next_id + n, dtype=np.int64)
         self._next_id += n
-        self._sigma = np.concatenate([self._sigma, np.full(ids[-1] + 1 - self._sigma.size,
-                                                           np.inf)])
+        self._grow(int(ids[-1]) + 1)
         self._sigma[ids] = np.concatenate(sigma)
+        self._born[ids] = step
         return ParticleState(position=cat["position"], velocity=cat["velocity"],
                              angular_velocity=cat["omega"], radius=cat["radius"], mass=mass,
                              inertia=0.4 * mass * cat["radius"] ** 2, force=np.zeros((n, 3)),
@@ -297,6 +348,7 @@ class Breakage(Operation):
         log.ratio.append(float(ratio))
         log.sigma_lim.append(float(self._sigma[p.ids[r]]))
         log.mass_lost.append(lost)
+        log.born.append(int(self._born[p.ids[r]]))
 
     def _fines_energy(self, sim, rows) -> float:
         """Kinetic and potential energy of the mass the splits of ``rows`` give to the fines
@@ -313,9 +365,21 @@ class Breakage(Operation):
         return e.kinetic + e.rotational + e.potential + e.elastic
 
     # ------------------------------------------------------------------ summary
-    def report(self) -> dict:
-        """Breaks, fines and energy of the run so far (SI units)."""
-        return {"breaks": len(self.log), "mass_lost": self.mass_lost,
+    def grading_now(self, particles: ParticleState) -> dict:
+        """D10, D50, D60 [m] of ``particles`` (not of prescribed motion) and the fines, and
+        the fines' fraction [-] (:func:`grading`)."""
+        free = (particles.flags & FIXED) == 0
+        return grading(2.0 * particles.radius[free], particles.mass[free], self.mass_lost,
+                       self.comminution_limit)
+
+    def report(self, particles: ParticleState | None = None) -> dict:
+        """Breaks, fines and energy of the run so far (SI units); with ``particles``, the
+        grading before and now."""
+        out = {} if particles is None or self.grading_before is None else {
+            **{f"{k}_before": v for k, v in self.grading_before.items() if k != "fines_fraction"},
+            **{f"{k}_after": v for k, v in self.grading_now(particles).items()
+               if k != "fines_fraction"}}
+        return {**out, "breaks": len(self.log), "mass_lost": self.mass_lost,
                 "fines_fraction": (self.mass_lost / self.initial_mass
                                    if self.initial_mass else 0.0),
                 "breakage_energy": self.energy, "fines_energy": self.fines_energy,

@@ -15,7 +15,7 @@ from ...measure.recorders import BlockRecorder, CoupledEnergyRecorder, ProbeReco
 from ...summary import ImpactSummary
 from ...triggers import At, Every, When
 from .scene import ImpactScene
-from .stages import Prepared, prepare
+from .stages import Prepared, breakage_of, prepare
 
 #: The paper's measurement spheres (Sect. 4): radius 10 D50, centres at z/R = -1.33 below
 #: the impact point and x/R = 0, 1.11, 2.22, 3.33; the coordination probe at z/R = -1.78.
@@ -219,6 +219,8 @@ REPORT_UNITS = {
     "stratum.cache_key": "", "stratum.*": "-", "stages.*_seconds": "s",
     "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
     "psteps_per_s": "1/s", "rebuilds": "-", "phase_seconds.*": "s", "restarted_at_step": "-",
+    "breakage.d??_*": "m", "breakage.comminution_limit": "m", "breakage.mass_lost": "kg",
+    "breakage.*_energy": "J", "breakage.*": "-",
 }
 
 
@@ -256,6 +258,9 @@ def run_report(prepared: Prepared, peak_az: float, last_energy: dict) -> dict:
                     "farfield_young": m.young})
     if sim.farfield.mesh is not None:
         out["farfield_elements"] = sim.farfield.mesh.n_elements
+    breakage = breakage_of(sim)
+    if breakage is not None:
+        out["breakage"] = breakage.report(sim.particles)
     return out
 
 

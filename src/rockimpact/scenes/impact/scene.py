@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from ... import constants as paper
-from ...dem.laws import LinearCoulomb
+from ...dem.laws import HertzMindlin, LinearCoulomb
 from ...errors import ParameterError, check_nonnegative, check_positive
 from ...farfield.backends import far_field_backend
 from ...farfield.mesh import check_far_field_geometry
@@ -85,6 +85,29 @@ class ImpactScene:
         Steps between probe and energy samples [-] (the block is sampled every step).
     seed : int
         Seed of the pluviation.
+    contact : str
+        The grains' contact law: "linear" (the paper's: K_n/D50 and k_t/k_n above) or
+        "hertz" (Hertz-Mindlin of ``grain_shear_modulus`` and ``grain_poisson``: the paper's
+        Appendix B).
+    grain_shear_modulus : float
+        G of the grains' solid under ``contact = "hertz"`` [Pa] (a placeholder of
+        crushing.md 6.2: 10 GPa carries a P-wave of 285-370 m/s by effective-medium theory).
+    grain_poisson : float
+        nu of the grains' solid under ``contact = "hertz"`` [-].
+    crushable : int
+        1: the grains break during the impact (:mod:`rockimpact.dem.crushing`; needs
+        ``contact = "hertz"``), 0: they do not.
+    sigma_lim0 : float
+        Their limit contact stress at the diameter ``strength_d0`` [Pa] (crushing.md 6.3's
+        placeholder for G = 10 GPa).
+    strength_d0 : float
+        d_0 [m] (0.21 mm x 250).
+    size_exp : float
+        sigma_lim ~ d^(-size_exp) [-].
+    strength_cv : float
+        Coefficient of variation of the grains' strengths [-].
+    comminution_limit : float
+        d_lim: grains smaller than this never break [m] (a quarter of 52.5 mm).
     """
 
     height: float = paper.FALL_HEIGHT
@@ -116,6 +139,15 @@ class ImpactScene:
     max_time: float = 0.15
     sample_every: int = 20
     seed: int = paper.STRATUM_SEED
+    contact: str = "linear"
+    grain_shear_modulus: float = 10e9
+    grain_poisson: float = 0.25
+    crushable: int = 0
+    sigma_lim0: float = 2.6e9
+    strength_d0: float = 0.0525
+    size_exp: float = 0.3
+    strength_cv: float = 0.3
+    comminution_limit: float = 0.013
 
     def __post_init__(self):
         for f in fields(self):  # and store plain Python numbers (the cache keys hash them)
@@ -133,6 +165,14 @@ class ImpactScene:
         if not 0.0 < self.safety <= 1.0:
             raise ParameterError(f"safety must lie in (0, 1] (a fraction of the critical time "
                                  f"step), got {self.safety:g} [-]")
+        if self.contact not in CONTACTS:
+            raise ParameterError(f"contact must be one of {list(CONTACTS)}, got {self.contact!r}")
+        if self.crushable not in (0, 1):
+            raise ParameterError(f"crushable must be 0 or 1, got {self.crushable}")
+        if self.crushable and self.contact != "hertz":
+            raise ParameterError("crushable = 1 needs contact = 'hertz' (the breakage "
+                                 f"criterion is a Hertz contact pressure), got contact = "
+                                 f"{self.contact!r}")
         self._check_components()
         far_field_backend(self.farfield)  # a registered backend, or an error that lists them
         if self.impedance not in ("paper", "matched"):
@@ -153,7 +193,7 @@ class ImpactScene:
             if getattr(self, name) < 4.0 * d_max:
                 raise ParameterError(f"{name} {getattr(self, name):g} m is smaller than four of "
                                      f"the largest grains ({4.0 * d_max:g} m)")
-        _ = self.pluviation(), self.law  # built to be checked
+        _ = self.pluviation(), self.law, self.breakage()  # built to be checked
         ElasticMaterial(self.young, self.poisson, self.farfield_density)
 
     # ------------------------------------------------------------ scene files
@@ -196,20 +236,52 @@ class ImpactScene:
             lines.append(f"{k} = {json.dumps(v)}")
         return "\n".join(lines) + "\n"
 
+    def identity(self) -> dict:
+        """The values that define the scene (SI): every key, less the law's keys of a linear
+        scene and the crushing keys of grains that do not break, so that the keys added for
+        Hertzian and crushable grains leave the runs of the others under their names."""
+        values = asdict(self)
+        unused = [] if self.contact == "hertz" else ["contact", *HERTZ_KEYS]
+        unused += [] if self.crushable else ["crushable", *CRUSHING_KEYS]
+        return {k: v for k, v in values.items() if k not in unused}
+
     # ------------------------------------------------------------ components
     def pluviation(self):
         from ...generate import PSD, Pluviation
 
+        hertz = ({"young": self.grain_young, "poisson": self.grain_poisson}
+                 if self.contact == "hertz" else {})
         return Pluviation(PSD(self.d50, self.cu), (self.dem_width, self.dem_width, self.dem_depth),
                           friction=self.deposition_friction, fall_height=self.fall_height,
                           kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
-                          density=self.grain_density)
+                          density=self.grain_density, **hertz)
 
     @property
-    def law(self) -> LinearCoulomb:
-        """The impact's contact law (Table 3; dashpots only if ``restitution`` < 1)."""
+    def grain_young(self) -> float:
+        """E = 2 G (1 + nu) of the grains' solid under ``contact = "hertz"`` [Pa]."""
+        return 2.0 * self.grain_shear_modulus * (1.0 + self.grain_poisson)
+
+    @property
+    def law(self):
+        """The impact's contact law: Table 3's linear law, or Hertz-Mindlin (``contact``);
+        dashpots only if ``restitution`` < 1."""
+        if self.contact == "hertz":
+            return HertzMindlin(young=self.grain_young, poisson=self.grain_poisson,
+                                friction=self.friction, restitution=self.restitution)
         return LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
                              friction=self.friction, restitution=self.restitution)
+
+    def breakage(self):
+        """The impact's :class:`~rockimpact.dem.crushing.Breakage` (its strengths and
+        rotations seeded by the scene's seed, its step never lowered: the impact's step is
+        set for the smallest fragment), or None if the grains do not break."""
+        if not self.crushable:
+            return None
+        from ...dem.crushing import Breakage, GrainStrength
+
+        strength = GrainStrength(self.sigma_lim0, self.strength_d0, size_exp=self.size_exp,
+                                 variability=self.strength_cv)
+        return Breakage(strength, self.comminution_limit, seed=self.seed, safety=self.safety)
 
 
 #: Units of the scene's keys (SI; theta0 in rad here, in degrees in scene files).
@@ -220,15 +292,24 @@ UNITS = {
     "fall_height": "m", "farfield": "", "thickness": "m", "element_size": "m", "young": "Pa",
     "poisson": "-", "farfield_density": "kg/m3", "k0": "-", "impedance": "", "subcycle": "-",
     "safety": "-", "equilibrium_time": "s", "max_time": "s", "sample_every": "steps",
-    "seed": "-",
+    "seed": "-", "contact": "", "grain_shear_modulus": "Pa", "grain_poisson": "-",
+    "crushable": "-", "sigma_lim0": "Pa", "strength_d0": "m", "size_exp": "-",
+    "strength_cv": "-", "comminution_limit": "m",
 }
+#: The grains' contact laws, and the keys only Hertz-Mindlin reads
+CONTACTS = ("linear", "hertz")
+HERTZ_KEYS = ("grain_shear_modulus", "grain_poisson")
+#: The keys only crushable grains read
+CRUSHING_KEYS = ("sigma_lim0", "strength_d0", "size_exp", "strength_cv", "comminution_limit")
 #: Python kind of each annotation: scene values are checked against it and converted.
 KINDS = {"float": float, "int": int, "str": str}
 #: Keys that may be zero, and keys that must be positive (others have their own checks).
-NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_time", "seed")
+NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_time", "seed",
+               "size_exp", "strength_cv")
 POSITIVE = ("height", "block_radius", "block_mass", "dem_width", "dem_depth", "d50",
             "grain_density", "kn_over_d", "kt_ratio", "thickness", "element_size", "young",
-            "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every")
+            "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every",
+            "grain_shear_modulus", "sigma_lim0", "strength_d0", "comminution_limit")
 
 
 def check_theta0_degrees(name: str, degrees: float) -> None:
@@ -244,6 +325,8 @@ _NUMBER_KEYS = frozenset(f.name for f in fields(ImpactScene) if f.type == "float
 def _with_unit(name: str, value):
     """A scene file's ``value`` of key ``name``: text such as "4.9 m" or "20 deg" for a
     number key becomes a number in the key's file unit (degrees for theta0, SI otherwise)."""
+    if name == "crushable" and isinstance(value, bool):  # crushable = true
+        return int(value)
     unit = "deg" if name == "theta0" else UNITS.get(name, "")
     if not isinstance(value, str) or name not in _NUMBER_KEYS or not unit:
         return value
@@ -266,11 +349,17 @@ def _checked_kind(name: str, value, kind: type, unit: str):
     return kind(value)
 
 
-#: Scales for ``--scale``: the paper's reference test, and a demo that runs in minutes.
+#: Scales for ``--scale``: the paper's reference test, a demo that runs in minutes, and the
+#: paper's crushable grains (Appendix B).
 SCALES = {
     "paper": {},
     "demo": {"dem_width": 2.0, "dem_depth": 1.5, "thickness": 1.0, "element_size": 0.5,
              "equilibrium_time": 0.03, "max_time": 0.12},
+    # Appendix B: crushable Fontainebleau sand upscaled 250 times (D50 0.21 mm, Cu 1.5 and
+    # rho_s 2650 recalled: crushing.md 6.1), Table 5's far field, b = 3 m, L = 6 m
+    "appendix-b": {"contact": "hertz", "crushable": 1, "d50": 0.0525, "cu": 1.5,
+                   "grain_density": 2650.0, "dem_width": 3.0, "dem_depth": 3.0,
+                   "thickness": 6.0, "young": 150e6},
 }
 
 

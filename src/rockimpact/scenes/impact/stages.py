@@ -212,7 +212,27 @@ def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
     iv += [RaiseFriction(scene.friction),
            SetRestitution(scene.restitution, dashpot=scene.law.dashpot)]
     v = [LaunchBlock(scene.block_radius, scene.block_mass, scene.height, scene.theta0)]
+    breakage = scene.breakage()
+    if breakage is not None:  # crushable grains break from the launch on
+        v.append(StartBreakage(breakage))
     return iv + v
+
+
+class StartBreakage(Operation):
+    """Add ``breakage`` to the simulation's operations (it then runs every step)."""
+
+    def __init__(self, breakage):
+        self.breakage = breakage
+
+    def apply(self, sim) -> None:
+        sim.operations.append(self.breakage)
+
+
+def breakage_of(sim):
+    """The simulation's :class:`~rockimpact.dem.crushing.Breakage`, or None."""
+    from ...dem.crushing import Breakage
+
+    return next((op for op in sim.operations if isinstance(op, Breakage)), None)
 
 
 def impact_time_step(scene: ImpactScene, packing, far_field, settling) -> float:
@@ -222,9 +242,13 @@ def impact_time_step(scene: ImpactScene, packing, far_field, settling) -> float:
     device), which would lower it by 0.81
     (:func:`~rockimpact.dem.laws.linear.dashpot_stability`); capped at the settling law's
     critical step, which stage iii runs under. Known before stage iii, so that the block's
-    launch cannot refuse it."""
+    launch cannot refuse it. Crushable grains count the smallest fragment they can make
+    (:meth:`~rockimpact.dem.crushing.Breakage.with_smallest_fragment`), so that no break
+    changes the far field's step."""
     block = BlockState(np.zeros(3), np.zeros(3), scene.block_radius, scene.block_mass)
-    impact, _ = critical_time_step(scene.law, packing, far_field, scene.subcycle, block)
+    breakage = scene.breakage()
+    grains = packing if breakage is None else breakage.with_smallest_fragment(packing)
+    impact, _ = critical_time_step(scene.law, grains, far_field, scene.subcycle, block)
     settle_limit, _ = critical_time_step(settling, packing, far_field, scene.subcycle)
     return min(scene.safety * impact, settle_limit)
 
