@@ -415,8 +415,8 @@ def test_the_criterion_kernels_agree_with_their_twins_and_with_brute_force():
     out = []
     for k in (fast, spec):
         ratio = np.zeros(n)
-        k.pair_stress_ratio(p.position, p.radius, c.offsets, c.partners, c.t_offsets,
-                            c.t_pairs, thr_grain, ratio)
+        k.pair_stress_ratio(p.position, p.radius, c.offsets, c.partners, c.active,
+                            c.t_offsets, c.t_pairs, thr_grain, ratio)
         pairs_only = ratio.copy()
         k.plane_stress_ratio(p.position, p.radius, sim.forces._plane_point,
                              sim.forces._plane_normal, thr_rigid, ratio)

@@ -233,8 +233,8 @@ class Breakage(Operation):
         e_rigid, _ = sim.law.effective_moduli("rigid")
         thr_grain, thr_rigid = overlap_threshold(sigma, e_grain), overlap_threshold(sigma, e_rigid)
         ratio = np.zeros(len(p))
-        k.pair_stress_ratio(p.position, p.radius, c.offsets, c.partners, c.t_offsets, c.t_pairs,
-                            thr_grain, ratio)
+        k.pair_stress_ratio(p.position, p.radius, c.offsets, c.partners, c.active, c.t_offsets,
+                            c.t_pairs, thr_grain, ratio)
         if sim.planes:
             k.plane_stress_ratio(p.position, p.radius, sim.forces._plane_point,
                                  sim.forces._plane_normal, thr_rigid, ratio)

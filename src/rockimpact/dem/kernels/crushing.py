@@ -17,16 +17,20 @@ from .facets import facet_contacts
 
 
 @kernel(parallel=True)
-def pair_stress_ratio(pos, radius, offsets, partners, t_offsets, t_pairs, threshold_grain,
-                      ratio):
+def pair_stress_ratio(pos, radius, offsets, partners, active, t_offsets, t_pairs,
+                      threshold_grain, ratio):
     """``ratio`` (n,) = the largest delta/R* of each grain's pair contacts over its
-    ``threshold_grain`` [-] (0 for a grain that touches no other)."""
+    ``threshold_grain`` [-] (0 for a grain that touches no other). Pairs the force kernel
+    found apart (``active`` 0) are skipped: the criterion reads the forces' state."""
     n = pos.shape[0]
-    load = np.zeros(partners.shape[0])
-    row_max = np.zeros(n)
+    load = np.empty(partners.shape[0])
+    row_max = np.empty(n)
     for i in prange(n):
         top = 0.0
         for p in range(offsets[i], offsets[i + 1]):
+            load[p] = 0.0
+            if active[p] != 1:
+                continue
             j = partners[p]
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]

@@ -10,14 +10,14 @@ import numpy as np
 from .facets import facet_geometry
 
 
-def pair_stress_ratio(pos, radius, offsets, partners, t_offsets, t_pairs, threshold_grain,
-                      ratio):
-    """``ratio`` = each grain's largest delta/R* over its grain contacts, over its
-    ``threshold_grain``."""
+def pair_stress_ratio(pos, radius, offsets, partners, active, t_offsets, t_pairs,
+                      threshold_grain, ratio):
+    """``ratio`` = each grain's largest delta/R* over its grain contacts (the pairs the force
+    kernel found touching, ``active`` 1), over its ``threshold_grain``."""
     rows = np.repeat(np.arange(pos.shape[0]), np.diff(offsets))
     ri, rj = radius[rows], radius[partners]
     delta = ri + rj - np.linalg.norm(pos[partners] - pos[rows], axis=1)
-    load = np.where(delta > 0.0, delta * (ri + rj) / (ri * rj), 0.0)
+    load = np.where((delta > 0.0) & (active == 1), delta * (ri + rj) / (ri * rj), 0.0)
     top = np.zeros(pos.shape[0])
     np.maximum.at(top, rows, load)  # both grains of a pair see its delta/R*
     np.maximum.at(top, partners, load)
