@@ -20,6 +20,15 @@ observed order p from successive halvings, e(2h) / e(h) = 2^p. The figure: the l
 the |errors| of a_z,peak and u_z,max against the run time, a marker per point.
 
 Prints one JSON object: {"reference", "points": [...], "bimpam", "time_step_order"}.
+
+    python benchmarks/accuracy.py --paper --json [--out DIR]
+
+reads (or, without ``--report``, runs) ``benchmarks/accuracy_paper.toml`` into DIR
+(results/accuracy_paper): the paper-scale reference (issue 16, item 1) at H = 4.9 and 20 m
+over its packings, every output's mean and 95 % interval and the energy split over the
+impact (the change of each store of the coupled ledger from the launch to the end, over the
+block's kinetic energy at impact), BIMPAM beside, and the demo scale against it (each
+scale's own packings: the difference of the means with Welch's 95 % interval).
 """
 
 from __future__ import annotations
@@ -31,6 +40,7 @@ import sys
 from pathlib import Path
 
 SPEC = Path(__file__).with_name("accuracy_demo.toml")
+PAPER_SPEC = Path(__file__).with_name("accuracy_paper.toml")
 OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z")
 #: The reference point: the demo scene's defaults
 REFERENCE = {"safety": 0.25, "farfield": "fe", "subcycle": 1, "element_size": 0.5, "d50": 0.09}
@@ -145,23 +155,101 @@ def pareto_figure(report: dict, path: Path) -> None:
     fig.savefig(path, dpi=120)
 
 
+#: The stores of the coupled ledger whose change over the impact the paper report splits
+ENERGY_STORES = ("friction", "contact_damping", "radiated", "contact_elastic", "kinetic",
+                 "rotational", "far_field_kinetic", "far_field_strain", "potential",
+                 "far_field_static_work")
+
+
+def energy_split(path: Path, e_in: float) -> dict:
+    """The change of each store of the run's coupled ledger (its ``energy`` table) from the
+    launch to the end, over ``e_in``, the block's kinetic energy at impact [-]."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        table = f["energy"]
+        return {k: float(table[k][-1] - table[k][0]) / e_in for k in ENERGY_STORES
+                if k in table}
+
+
+def welch(a: list, b: list) -> tuple[float, float]:
+    """mean(a) / mean(b) - 1 and its 95 % half-width (Welch's t on the two samples, the
+    delta method for the ratio) [-]."""
+    from scipy import stats
+
+    a, b = [x for x in a if _finite(x)], [x for x in b if _finite(x)]
+    ma, mb = sum(a) / len(a), sum(b) / len(b)
+    va = sum((x - ma) ** 2 for x in a) / (len(a) - 1) / len(a)
+    vb = sum((x - mb) ** 2 for x in b) / (len(b) - 1) / len(b)
+    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    ratio = ma / mb
+    se = ratio * math.sqrt(va / ma**2 + vb / mb**2)
+    return ratio - 1.0, float(stats.t.ppf(0.975, dof)) * se
+
+
+def paper_report(rows: list, folder: Path) -> dict:
+    """The paper-scale reference at each height, and the demo scale against it."""
+    from rockimpact.campaign import interval
+
+    out = {"paper_reference": {}, "demo_against_paper": {}, "bimpam": {}}
+    for height in sorted({r["height"] for r in rows if r["model"] == "dem-fe"}):
+        by_scale = {scale: [r for r in rows if r["model"] == "dem-fe" and r["height"] == height
+                            and r.get("scale") == scale] for scale in ("paper", "demo")}
+        paper, demo = by_scale["paper"], by_scale["demo"]
+        key = f"{height:g}"
+        if paper:
+            ref = {"n": len(paper), "seeds": sorted(r["seed"] for r in paper),
+                   "seconds_per_run": sum(r["seconds"] + r["stages.equilibrium_seconds"]
+                                          for r in paper) / len(paper)}
+            for o in OUTPUTS:
+                n, mean, std, ci = interval([r.get(o) for r in paper])
+                ref[o] = {"mean": mean, "std": std, "ci95": ci}
+            splits = [energy_split(folder / "runs" / f"{r['key']}.h5", r["e_kin_in"])
+                      for r in paper]
+            ref["energy_split"] = {}
+            for k in splits[0]:
+                _, mean, _, ci = interval([s[k] for s in splits])
+                ref["energy_split"][k] = {"mean": mean, "ci95": ci}
+            out["paper_reference"][key] = ref
+        if paper and len(demo) > 1 and len(paper) > 1:
+            out["demo_against_paper"][key] = {
+                o: dict(zip(("difference", "ci95"), welch([r.get(o) for r in demo],
+                                                          [r.get(o) for r in paper])))
+                for o in OUTPUTS}
+            out["demo_against_paper"][key]["n_demo"] = len(demo)
+        bimpam = [r for r in rows if r["model"] == "bimpam" and r["height"] == height]
+        if bimpam and paper:
+            out["bimpam"][key] = {o: {"value": bimpam[0][o],
+                                      "error": bimpam[0][o] / out["paper_reference"][key][o]["mean"]
+                                      - 1.0}
+                                  for o in OUTPUTS if _finite(bimpam[0].get(o))}
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print the JSON result")
-    ap.add_argument("--out", type=Path, default=Path("results/accuracy_demo"),
-                    help="the campaign's folder")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="the campaign's folder (results/accuracy_demo, or "
+                    "results/accuracy_paper with --paper)")
+    ap.add_argument("--paper", action="store_true", help="the paper-scale reference and the "
+                    "demo scale against it (benchmarks/accuracy_paper.toml)")
     ap.add_argument("--report", action="store_true", help="only read the runs on disk")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--figure", type=Path, default=None, help="write the Pareto figure here")
     args = ap.parse_args(argv)
     from rockimpact.campaign import Campaign, execute, gather
 
-    campaign = Campaign.from_toml(SPEC)
+    out = args.out or Path("results/accuracy_paper" if args.paper else "results/accuracy_demo")
+    campaign = Campaign.from_toml(PAPER_SPEC if args.paper else SPEC)
     if not args.report:
-        execute(campaign, args.out, workers=args.workers, progress=False)
-    gathered = gather(campaign, args.out)
+        execute(campaign, out, workers=args.workers, progress=False)
+    gathered = gather(campaign, out)
     if gathered.missing:
-        print(f"{len(gathered.missing)} runs missing in {args.out}", file=sys.stderr)
+        print(f"{len(gathered.missing)} runs missing in {out}", file=sys.stderr)
+    if args.paper:
+        print(json.dumps(paper_report(gathered.rows, out), indent=1))
+        return 0
     points = _points(gathered.rows)
     reference_runs = points["reference"][1]
     report = {"points": [point_report(label, point, runs, reference_runs)

@@ -455,8 +455,8 @@ def test_crushable_grains_soften_the_impact_and_report_their_breaks(stratum_cach
     """A 60 kg block from 4 m on 1,000 Hertzian grains (G = 1 GPa) that break at 0.4 GPa,
     against the same packing unbreakable: the crushed stratum decelerates the block less
     and lets it in further (the trend of the paper's Fig. 15); the report counts the
-    breaks, the fines and the grading, the grains gained 13 a break, and the coupled ledger
-    closes with the breakage booked."""
+    breaks, the fines and the grading (finer after at every size), the grains gained 13 a
+    break, and the coupled ledger closes with the breakage booked."""
     import tomllib
 
     from rockimpact.scenes import impact as im
@@ -470,6 +470,10 @@ def test_crushable_grains_soften_the_impact_and_report_their_breaks(stratum_cach
     assert crushed.report["n_grains"] == rigid.report["n_grains"] + 13 * b["breaks"]
     assert b["dt_lowered"] == 0 and 0 < b["fines_fraction"] < 0.05
     assert b["d50_after"] < b["d50_before"] and b["d10_after"] < b["d10_before"]
+    curves = crushed.tables["grading"]  # crushing only makes the stratum finer
+    assert np.all(curves["passing_after"] >= curves["passing_before"] - 1e-12)
+    assert curves["passing_before"][-1] == pytest.approx(1.0)
+    assert "grading" not in rigid.tables
     assert crushed.report["energy"]["breakage"] == pytest.approx(b["breakage_energy"])
     assert abs(crushed.summary.energy_error) < 0.02
     assert crushed.summary.a_z_peak_g < 0.95 * rigid.summary.a_z_peak_g

@@ -164,7 +164,7 @@ def _restarted_scene(args):
 def _impact_outputs(args, out: Path, result) -> int:
     """Write the impact's results and figures into ``out`` and print its summary."""
     from .scenes import impact as im
-    from .scenes.impact.plots import plot_block, plot_energy, plot_probes
+    from .scenes.impact.plots import plot_block, plot_energy, plot_grading, plot_probes
     from .summary import ImpactSummary
 
     scene = result.prepared.scene
@@ -180,9 +180,13 @@ def _impact_outputs(args, out: Path, result) -> int:
         figures.append(plot_probes(result.tables["probes"], im.PROBES_X_OVER_R,
                                    im.PROBES_Z_OVER_R, im.COORDINATION_Z_OVER_R,
                                    out / "impact_probes.png"))
+    if "grading" in result.tables:
+        figures.append(plot_grading(result.tables["grading"], out / "impact_grading.png"))
     summary = {k: getattr(s, k) for k in ImpactSummary.SHOWN}
     summary.update({k: r[k] for k in IMPACT_REPORT})
     summary["farfield_p_wave_speed"] = r.get("farfield_p_wave_speed")
+    if "breakage" in r:
+        summary["breakage"] = r["breakage"]
     summary["bimpam"] = {k: getattr(b, k) for k in ImpactSummary.SHOWN}
     summary.update({"results": str(h5), "figures": [str(f) for f in figures]})
     if args.json:

@@ -45,6 +45,16 @@ from .strength import GrainStrength, overlap_threshold
 CRITERION = {"numba": numba_criterion, "numpy": numpy_criterion}
 
 
+def passing(sizes, diameter, mass, fines_mass: float = 0.0, fines_below: float = 0.0):
+    """The mass fraction finer than each of ``sizes`` [m] [-]: grains of ``diameter`` [m]
+    and ``mass`` [kg], and ``fines_mass`` [kg] spread uniformly by mass over 0 to
+    ``fines_below`` [m] (the fines are below the model's resolution)."""
+    order = np.argsort(diameter)
+    d = np.concatenate([[0.0, fines_below], np.asarray(diameter, dtype=np.float64)[order]])
+    cum = np.concatenate([[0.0, fines_mass], fines_mass + np.cumsum(np.asarray(mass)[order])])
+    return np.interp(sizes, d, cum / cum[-1])
+
+
 def grading(diameter, mass, fines_mass: float = 0.0, fines_below: float = 0.0) -> dict:
     """D10, D50, D60 by mass [m] of grains of ``diameter`` [m] and ``mass`` [kg], with
     ``fines_mass`` [kg] counted as finer than ``fines_below`` [m] (spread uniformly by mass
@@ -53,8 +63,7 @@ def grading(diameter, mass, fines_mass: float = 0.0, fines_below: float = 0.0) -
     order = np.argsort(diameter)
     d = np.concatenate([[0.0, fines_below], np.asarray(diameter, dtype=np.float64)[order]])
     cum = np.concatenate([[0.0, fines_mass], fines_mass + np.cumsum(np.asarray(mass)[order])])
-    passing = cum / cum[-1]
-    at = {f"d{p}": float(np.interp(p / 100.0, passing, d)) for p in (10, 50, 60)}
+    at = {f"d{p}": float(np.interp(p / 100.0, cum / cum[-1], d)) for p in (10, 50, 60)}
     return {**at, "fines_fraction": float(fines_mass / cum[-1])}
 
 
@@ -166,6 +175,7 @@ class Breakage(Operation):
         self.fines_energy = 0.0
         self.initial_mass = None
         self.grading_before = None
+        self._before = None  # the grains' diameters [m] and masses [kg] at the start
         self.dt_lowered = 0
         self.releases = []
         self._sigma = None  # strength by grain id [Pa] (NaN: not drawn yet)
@@ -189,6 +199,7 @@ class Breakage(Operation):
         self._next_id = int(p.ids.max(initial=-1)) + 1
         free = (p.flags & FIXED) == 0
         self.initial_mass = float(p.mass[free].sum())
+        self._before = (2.0 * p.radius[free], p.mass[free].copy())
         #: The grains' D10, D50, D60 when breakage started [m]
         self.grading_before = grading(2.0 * p.radius[free], p.mass[free])
         if self.capacity is None:
@@ -371,6 +382,22 @@ class Breakage(Operation):
         free = (particles.flags & FIXED) == 0
         return grading(2.0 * particles.radius[free], particles.mass[free], self.mass_lost,
                        self.comminution_limit)
+
+    def grading_table(self, particles: ParticleState, points: int = 60):
+        """The grain-size curves before and now: a :class:`~rockimpact.tables.Table` of
+        ``d`` [m] (log-spaced from a quarter of d_lim to the largest grain) and the mass
+        fractions finer, ``passing_before`` and ``passing_after`` (fines included) [-]."""
+        from ...tables import Table
+
+        free = (particles.flags & FIXED) == 0
+        d_before, m_before = self._before
+        sizes = np.geomspace(0.25 * self.comminution_limit, float(d_before.max()), points)
+        before = passing(sizes, d_before, m_before)
+        after = passing(sizes, 2.0 * particles.radius[free], particles.mass[free],
+                        self.mass_lost, self.comminution_limit)
+        return Table.from_array(("d", "passing_before", "passing_after"),
+                                np.column_stack([sizes, before, after]),
+                                {"d": "m", "passing_before": "-", "passing_after": "-"})
 
     def report(self, particles: ParticleState | None = None) -> dict:
         """Breaks, fines and energy of the run so far (SI units); with ``particles``, the

@@ -112,6 +112,25 @@ ENERGY_SINKS = (
 )
 
 
+def plot_grading(grading, path) -> Path:
+    """The crushable grains' size curves before and after the impact (mass passing against
+    the diameter, the fines below the comminution limit included)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.semilogx(grading["d"] * 1e3, 100 * grading["passing_before"], color="C0",
+                label="before")
+    ax.semilogx(grading["d"] * 1e3, 100 * grading["passing_after"], color="C3",
+                label="after (fines included)")
+    ax.set_xlabel("diameter [mm]")
+    ax.set_ylabel("passing by mass [%]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_energy(energy, e_in: float, path) -> Path:
     """Where the block's energy went, over its kinetic energy at impact: the energy the
     grains and the block gave up (kinetic and potential, net of the far field's static

@@ -186,6 +186,9 @@ def _impact(prepared: Prepared, start: ImpactStart, progress: bool, checkpoints,
         interrupted = True
     tables = {"block": start.block.table, "energy": start.energy.table,
               "probes": start.probes.table}
+    breakage = breakage_of(sim)
+    if breakage is not None:  # the grain-size curves before and after
+        tables["grading"] = breakage.grading_table(sim.particles)
     energy = start.energy.table
     last = {c: float(energy[c][-1]) for c in energy.columns} if len(energy) else {}
     e_in = 0.5 * sim.block.mass * float(start.v0 @ start.v0)
