@@ -38,7 +38,7 @@ from ...roles import Operation
 from ...state import ParticleState
 from ..kernels import crushing as numba_criterion
 from ..reference import crushing as numpy_criterion
-from .splits import fragments, random_rotation, retained_fraction, split_table
+from .splits import SHRINK, fragments, random_rotation, retained_fraction, split_table
 from .strength import GrainStrength, overlap_threshold
 
 #: The kernels of the criterion by backend
@@ -162,6 +162,7 @@ class Breakage(Operation):
         self.comminution_limit = float(comminution_limit)
         self.table = split_table(split)
         self.kept = retained_fraction(self.table)
+        self._lost = 1.0 - self.kept * (1.0 - SHRINK) ** 3  # of a parent's mass, to the fines
         self.capacity = None if capacity is None else int(capacity)
         self.seed = int(seed)
         if safety is not None and not 0.0 < safety <= 1.0:
@@ -349,7 +350,7 @@ class Breakage(Operation):
                              torque=np.zeros((n, 3)), flags=cat["flags"], ids=ids)
 
     def _record(self, sim, p: ParticleState, r: int, ratio: float) -> None:
-        lost = float(p.mass[r]) * (1.0 - self.kept * (1.0 - 1e-9) ** 3)
+        lost = float(p.mass[r]) * self._lost
         self.mass_lost += lost
         log = self.log
         log.time.append(sim.time)
@@ -365,7 +366,7 @@ class Breakage(Operation):
         """Kinetic and potential energy of the mass the splits of ``rows`` give to the fines
         (their share of the parents' translation, at the parents' centres) [J]."""
         p = sim.particles
-        lost = p.mass[rows] * (1.0 - self.kept * (1.0 - 1e-9) ** 3)
+        lost = p.mass[rows] * self._lost
         v2 = np.sum(p.velocity[rows] ** 2, axis=1)
         return float(np.sum(lost * (0.5 * v2 - p.position[rows] @ sim.gravity)))
 
@@ -390,7 +391,7 @@ class Breakage(Operation):
         from ...tables import Table
 
         free = (particles.flags & FIXED) == 0
-        d_before, m_before = self._before
+        d_before, m_before = self._before or (2.0 * particles.radius[free], particles.mass[free])
         sizes = np.geomspace(0.25 * self.comminution_limit, float(d_before.max()), points)
         before = passing(sizes, d_before, m_before)
         after = passing(sizes, 2.0 * particles.radius[free], particles.mass[free],

@@ -116,8 +116,12 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
+#: The fragments' radii are shrunk by this fraction, so that tangent fragments do not touch
+SHRINK = 1e-9
+
+
 def fragments(table: np.ndarray, position, radius: float, velocity, angular_velocity,
-              rotation: np.ndarray, shrink: float = 1e-9):
+              rotation: np.ndarray, shrink: float = SHRINK):
     """The fragments of one grain: (positions (n, 3) [m], radii (n,) [m], velocities (n, 3)
     [m/s]). Centres x + R Q c_k; radii rho_k R (1 - ``shrink``), so that tangent fragments
     do not touch; velocities of the rigid-body motion, v + w x (x_k - x) (the fragments keep
