@@ -27,8 +27,11 @@ reads (or, without ``--report``, runs) ``benchmarks/accuracy_paper.toml`` into D
 (results/accuracy_paper): the paper-scale reference (issue 16, item 1) at H = 4.9 and 20 m
 over its packings, every output's mean and 95 % interval and the energy split over the
 impact (the change of each store of the coupled ledger from the launch to the end, over the
-block's kinetic energy at impact), BIMPAM beside, and the demo scale against it (each
-scale's own packings: the difference of the means with Welch's 95 % interval).
+block's kinetic energy at impact, from the first sample of the impact's ledger, at most
+``sample_every`` steps after the launch; the far field's static loads' work enters the
+total with a minus sign), BIMPAM beside, and the demo scale against it (each scale's own
+packings: the relative difference of the means, demo / paper - 1, with Welch's 95 %
+interval).
 """
 
 from __future__ import annotations
@@ -158,7 +161,7 @@ def pareto_figure(report: dict, path: Path) -> None:
 #: The stores of the coupled ledger whose change over the impact the paper report splits
 ENERGY_STORES = ("friction", "contact_damping", "radiated", "contact_elastic", "kinetic",
                  "rotational", "far_field_kinetic", "far_field_strain", "potential",
-                 "far_field_static_work")
+                 "far_field_static_work", "breakage")
 
 
 def energy_split(path: Path, e_in: float) -> dict:
@@ -172,18 +175,23 @@ def energy_split(path: Path, e_in: float) -> dict:
                 if k in table}
 
 
-def welch(a: list, b: list) -> tuple[float, float]:
+def welch(a: list, b: list) -> tuple[float | None, float | None]:
     """mean(a) / mean(b) - 1 and its 95 % half-width (Welch's t on the two samples, the
-    delta method for the ratio) [-]."""
+    delta method for the ratio) [-]; None where either sample has fewer than two values or
+    neither any scatter."""
     from scipy import stats
 
     a, b = [x for x in a if _finite(x)], [x for x in b if _finite(x)]
+    if len(a) < 2 or len(b) < 2:
+        return None, None
     ma, mb = sum(a) / len(a), sum(b) / len(b)
     va = sum((x - ma) ** 2 for x in a) / (len(a) - 1) / len(a)
     vb = sum((x - mb) ** 2 for x in b) / (len(b) - 1) / len(b)
+    if va + vb == 0.0 or mb == 0.0:
+        return None, None
     dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
     ratio = ma / mb
-    se = ratio * math.sqrt(va / ma**2 + vb / mb**2)
+    se = abs(ratio) * math.sqrt(va / ma**2 + vb / mb**2) if ma else math.sqrt(vb) / abs(mb)
     return ratio - 1.0, float(stats.t.ppf(0.975, dof)) * se
 
 
@@ -211,10 +219,10 @@ def paper_report(rows: list, folder: Path) -> dict:
                 _, mean, _, ci = interval([s[k] for s in splits])
                 ref["energy_split"][k] = {"mean": mean, "ci95": ci}
             out["paper_reference"][key] = ref
-        if paper and len(demo) > 1 and len(paper) > 1:
+        if paper and demo:
             out["demo_against_paper"][key] = {
-                o: dict(zip(("difference", "ci95"), welch([r.get(o) for r in demo],
-                                                          [r.get(o) for r in paper])))
+                o: dict(zip(("relative_difference", "ci95"),
+                            welch([r.get(o) for r in demo], [r.get(o) for r in paper])))
                 for o in OUTPUTS}
             out["demo_against_paper"][key]["n_demo"] = len(demo)
         bimpam = [r for r in rows if r["model"] == "bimpam" and r["height"] == height]

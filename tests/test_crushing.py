@@ -217,7 +217,7 @@ def test_strength_inputs_are_checked():
 
 # ---------------------------------------------------------------- a bed under a block
 def _bed(backend, sigma=1.2e9, d_lim=0.03, capacity=None, seed=5, speed=4.0, t_end=0.01,
-         crushable=True, preset_step=False, sideways=0.0):
+         crushable=True, preset_step=False, sideways=0.0, farfield=None):
     """48 grains (r = 0.0425-0.05 m) on a 4 x 4 x 3 lattice in a box, hit by a 60 kg block
     of R = 0.15 m at ``speed`` [m/s] down (and ``sideways``, half of it across [m/s]); no
     dashpots (the ledger closes with friction alone)."""
@@ -240,8 +240,9 @@ def _bed(backend, sigma=1.2e9, d_lim=0.03, capacity=None, seed=5, speed=4.0, t_e
     watch = _Watch(brk, mass0)
     sim = Simulation(p, law, planes=box_planes((0, 0, 0), (side, side, 2.0)), block=block,
                      dt=dt, safety=0.2, operations=[brk] if crushable else [],
-                     recorders=[watch], backend=backend)
-    sim.run(until=t_end)
+                     recorders=[watch], backend=backend, farfield=farfield)
+    if t_end is not None:
+        sim.run(until=t_end)
     return sim, brk, mass0, n0, watch
 
 
@@ -307,6 +308,23 @@ def test_a_step_set_for_the_smallest_fragment_is_never_lowered():
     r_min = float(sim.particles.radius.min())
     assert r_min >= 0.2 * brk.comminution_limit / 2 * (1 - 1e-6)
     assert sim.dt <= 0.2 * sim.dt_critical * (1 + 1e-9)
+
+
+def test_a_far_field_refuses_a_break_that_would_lower_its_step_before_any_change():
+    """With a far field (one step for its integrator), fragments that would lower the step
+    stop the run with TimeStepError, and the grains are those before the break."""
+    from rockimpact.errors import TimeStepError
+    from rockimpact.farfield import build_far_field_mesh
+    from rockimpact.farfield.rigid import RigidFarField
+
+    far = RigidFarField(build_far_field_mesh(1.0, 1.0, 0.5, thickness=0.5))
+    sim, brk, _, n0, _ = _bed("numba", farfield=far, t_end=None)
+    with pytest.raises(TimeStepError, match="no grain was broken") as caught:
+        sim.run(until=0.01)
+    assert "Breakage.with_smallest_fragment" in str(caught.value)
+    assert len(brk.log) == 0 and len(sim.particles) == n0 and sim.energy().breakage == 0
+    sim, brk, _, n0, _ = _bed("numba", farfield=far, preset_step=True, t_end=0.006)
+    assert len(brk.log) >= 2 and len(sim.particles) == n0 + 13 * len(brk.log)
 
 
 def test_the_two_backends_break_the_same_grains(crushed_bed):

@@ -47,24 +47,29 @@ CRITERION = {"numba": numba_criterion, "numpy": numpy_criterion}
 
 def passing(sizes, diameter, mass, fines_mass: float = 0.0, fines_below: float = 0.0):
     """The mass fraction finer than each of ``sizes`` [m] [-]: grains of ``diameter`` [m]
-    and ``mass`` [kg], and ``fines_mass`` [kg] spread uniformly by mass over 0 to
-    ``fines_below`` [m] (the fines are below the model's resolution)."""
+    and ``mass`` [kg] (a grain counts once ``sizes`` reaches its diameter), and
+    ``fines_mass`` [kg] spread uniformly by mass over 0 to ``fines_below`` [m] (the fines
+    are below the model's resolution; fragments may be finer than that too)."""
     order = np.argsort(diameter)
-    d = np.concatenate([[0.0, fines_below], np.asarray(diameter, dtype=np.float64)[order]])
-    cum = np.concatenate([[0.0, fines_mass], fines_mass + np.cumsum(np.asarray(mass)[order])])
-    return np.interp(sizes, d, cum / cum[-1])
+    d = np.asarray(diameter, dtype=np.float64)[order]
+    cum = np.concatenate([[0.0], np.cumsum(np.asarray(mass, dtype=np.float64)[order])])
+    sizes = np.asarray(sizes, dtype=np.float64)
+    grains = cum[np.searchsorted(d, sizes, side="right")]
+    fines = fines_mass * (np.minimum(sizes / fines_below, 1.0) if fines_below > 0 else 1.0)
+    return (grains + fines) / (cum[-1] + fines_mass)
 
 
 def grading(diameter, mass, fines_mass: float = 0.0, fines_below: float = 0.0) -> dict:
     """D10, D50, D60 by mass [m] of grains of ``diameter`` [m] and ``mass`` [kg], with
-    ``fines_mass`` [kg] counted as finer than ``fines_below`` [m] (spread uniformly by mass
-    over 0 to ``fines_below``: the fines are below the model's resolution), and the fines'
+    ``fines_mass`` [kg] spread uniformly by mass over 0 to ``fines_below`` [m]
+    (:func:`passing`, inverted on the grains' sizes and a fine grid), and the fines'
     fraction of the mass [-]."""
-    order = np.argsort(diameter)
-    d = np.concatenate([[0.0, fines_below], np.asarray(diameter, dtype=np.float64)[order]])
-    cum = np.concatenate([[0.0, fines_mass], fines_mass + np.cumsum(np.asarray(mass)[order])])
-    at = {f"d{p}": float(np.interp(p / 100.0, cum / cum[-1], d)) for p in (10, 50, 60)}
-    return {**at, "fines_fraction": float(fines_mass / cum[-1])}
+    d = np.asarray(diameter, dtype=np.float64)
+    top = float(d.max())
+    grid = np.unique(np.concatenate([d, np.linspace(0.0, max(top, fines_below), 2001)]))
+    curve = passing(grid, d, mass, fines_mass, fines_below)
+    at = {f"d{p}": float(grid[np.searchsorted(curve, p / 100.0)]) for p in (10, 50, 60)}
+    return {**at, "fines_fraction": float(fines_mass / (np.sum(mass) + fines_mass))}
 
 
 class CapacityError(RockImpactError):
@@ -219,7 +224,8 @@ class Breakage(Operation):
         r = particles.radius
         smallest = float(r.min())
         if (2.0 * r >= self.comminution_limit).any():
-            smallest = min(smallest, 0.5 * self.comminution_limit * float(self.table[:, 3].min()))
+            fragment = 0.5 * self.comminution_limit * float(self.table[:, 3].min())
+            smallest = min(smallest, fragment * (1.0 - SHRINK))
         return smallest
 
     def with_smallest_fragment(self, particles: ParticleState) -> ParticleState:
@@ -298,9 +304,10 @@ class Breakage(Operation):
                 f"{rows.size} grains break at t = {sim.time:.6g} s (step {sim.step}): "
                 f"{after} grains, above the capacity of {self.capacity}; set a larger "
                 "capacity (or a larger comminution_limit)")
+        added = self._fragments(p, rows, sim.step)
+        self._check_step(sim, added)
         before = self._state_energy(sim)
         fines = self._fines_energy(sim, rows)
-        added = self._fragments(p, rows, sim.step)
         for r in rows:
             self._record(sim, p, r, ratio[r])
         sim.replace_grains(~broken, added)
@@ -310,14 +317,27 @@ class Breakage(Operation):
         self.fines_energy += fines
         self.releases.append((sim.step, booked - fines))
         if sim.dt > self.safety * sim.dt_critical * (1.0 + 1e-12):
-            if sim.farfield is not None:  # its integrator and its subcycles keep one step
-                raise TimeStepError(
-                    f"a fragment of the grains broken at step {sim.step} lowers the critical "
-                    f"step to {sim.dt_critical:.4g} s ({sim.dt_critical_component}), and "
-                    f"dt = {sim.dt:.4g} s is above {self.safety:g} of it; a far field keeps "
-                    "its step: set dt at the start from Breakage.with_smallest_fragment")
             sim.dt = self.safety * sim.dt_critical
             self.dt_lowered += 1
+
+    def _check_step(self, sim, added: ParticleState) -> None:
+        """Refuse, before anything changes, fragments that would lower the step of a run
+        with a far field (its integrator and its subcycles keep one step)."""
+        if sim.farfield is None:
+            return
+        from ..checks import critical_time_step
+
+        light = slice(int(np.argmin(added.mass)), int(np.argmin(added.mass)) + 1)
+        trial = ParticleState(**{name: np.concatenate([value, getattr(added, name)[light]])
+                                 for name, value in vars(sim.particles).items()})
+        critical, component = critical_time_step(
+            sim.law, trial, sim.farfield, sim.coupler.subcycle if sim.coupler else 1, sim.block)
+        if sim.dt > self.safety * critical * (1.0 + 1e-12):
+            raise TimeStepError(
+                f"the fragments of the grains breaking at step {sim.step} would lower the "
+                f"critical step to {critical:.4g} s ({component}), and dt = {sim.dt:.4g} s is "
+                f"above {self.safety:g} of it; a far field keeps its step: set dt at the start "
+                "from Breakage.with_smallest_fragment (no grain was broken)")
 
     def _fragments(self, p: ParticleState, rows: np.ndarray, step: int) -> ParticleState:
         """The fragments of grains ``rows`` made at ``step``, with new ids and strengths."""
