@@ -186,7 +186,7 @@ def test_impact_scene_files_and_bad_input(tmp_path):
             ("farfield", "bem", r"farfield must be one of \['fe', 'fd', 'rigid'.*\], got 'bem'"),
             ("element_size", 0.3, r"element_size 0.3 m must divide dem_width 4 \[m\]"),
             ("restitution", 1.5, r"restitution must lie in \[0.0, 1.0\], got 1.5"),
-            ("scale", "huge", r"scale must be one of \['demo', 'paper'\]"),
+            ("scale", "huge", r"scale must be one of \['appendix-b', 'demo', 'paper'\]"),
             ("height", "4.9 s", r"height = '4.9 s' is not in units of m"),
             ("theta0", "steep", r"theta0 = 'steep' is neither a number nor a value with a unit"
                                 r".*its unit is deg"),
