@@ -1,5 +1,5 @@
-"""Run time against error of the coupled impact, one factor at a time, at demo scale (the
-accuracy map of issue 16, in part: the paper-scale reference is not run here).
+"""Run time against error of the coupled impact, one factor at a time, at demo scale, and the
+paper-scale reference (the accuracy map of issue 16, in part).
 
     python benchmarks/accuracy.py --json [--out DIR] [--report] [--figure PATH]
 

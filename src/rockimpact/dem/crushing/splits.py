@@ -1,7 +1,7 @@
 """Split tables: the fragments that replace a broken grain, inscribed in it.
 
 A table is an (n, 4) array of rows (c_x, c_y, c_z, rho): the fragments' centres and radii in
-units of the parent's radius, in the parent's frame. Inscribed fragments (|c| + rho <= 1)
+units of the parent's radius, in the parent's frame. Inscribed fragments (``|c| + rho <= 1``)
 that do not overlap one another cannot raise any contact's overlap or force: every
 neighbour's overlap with a fragment is at most its overlap with the parent
 (``../shared/reference/crushing.md``, sections 4.2-4.5, marked [D] there; which table
