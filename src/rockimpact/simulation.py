@@ -364,17 +364,14 @@ class Simulation:
         if np.isin(added.ids, p.ids[keep]).any():
             raise ParameterError("the added grains' ids must be new (they key the histories)")
         old_ids = p.ids.copy()
-        self.particles = ParticleState(**{
-            name: np.concatenate([value[keep], getattr(added, name)])
-            for name, value in vars(p).items()})
+        self.particles = ParticleState.joined(p.subset(keep), added)
         self.particles.validate()
         n = len(self.particles)
         c.plane_shear = np.concatenate(
             [c.plane_shear[keep], np.zeros((len(added), len(self.planes), 3))])
         if self.forces.external:
             self.forces.ext_force, self.forces.ext_torque = np.zeros((n, 3)), np.zeros((n, 3))
-        self.neighbours.rebuild(self.particles, c, self.facet_walls, self.block, old_ids)
-        self.refresh()
+        self._rebuild(old_ids)
         self._contact_forces(0.0)
         self._kick(0.0)
         self._update_critical(self.law, self.block, refuse=False)
@@ -386,9 +383,12 @@ class Simulation:
         self.integrator.refresh(p)
         self.forces.refresh(rotate=bool(np.any((p.flags & NO_ROTATION) == 0)))
 
-    def _rebuild(self) -> None:
-        """Rebuild every neighbour list (grains are re-sorted: row-indexed caches follow)."""
-        self.neighbours.rebuild(self.particles, self.contacts, self.facet_walls, self.block)
+    def _rebuild(self, old_ids: np.ndarray | None = None) -> None:
+        """Rebuild every neighbour list (grains are re-sorted: row-indexed caches follow);
+        ``old_ids``: the ids the lists refer to, where grains came or went
+        (:meth:`~rockimpact.dem.neighbours.NeighbourList.rebuild`)."""
+        self.neighbours.rebuild(self.particles, self.contacts, self.facet_walls, self.block,
+                                old_ids)
         self.refresh()
 
     # ------------------------------------------------------------------ the loop

@@ -119,6 +119,16 @@ class ParticleState:
             arr = getattr(self, f.name)
             arr[...] = arr[order]
 
+    @classmethod
+    def joined(cls, *parts: "ParticleState") -> "ParticleState":
+        """The grains of ``parts``, one after the other (ids as they are)."""
+        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                      for f in fields(cls)})
+
+    def subset(self, rows) -> "ParticleState":
+        """The grains of ``rows`` (an index or a boolean mask), copied."""
+        return ParticleState(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+
     def copy(self) -> "ParticleState":
         return ParticleState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 

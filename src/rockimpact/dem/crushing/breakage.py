@@ -236,8 +236,7 @@ class Breakage(Operation):
         density = float(np.max(particles.mass / (4.0 / 3.0 * math.pi * particles.radius**3)))
         fragment = ParticleState.spheres([particles.position[0]], r, density)
         fragment.ids[:] = int(particles.ids.max()) + 1
-        return ParticleState(**{name: np.concatenate([value, getattr(fragment, name)])
-                                for name, value in vars(particles).items()})
+        return ParticleState.joined(particles, fragment)
 
     # ------------------------------------------------------------------ the criterion
     def stress_ratio(self, sim) -> np.ndarray:
@@ -327,9 +326,8 @@ class Breakage(Operation):
             return
         from ..checks import critical_time_step
 
-        light = slice(int(np.argmin(added.mass)), int(np.argmin(added.mass)) + 1)
-        trial = ParticleState(**{name: np.concatenate([value, getattr(added, name)[light]])
-                                 for name, value in vars(sim.particles).items()})
+        light = int(np.argmin(added.mass))
+        trial = ParticleState.joined(sim.particles, added.subset([light]))
         critical, component = critical_time_step(
             sim.law, trial, sim.farfield, sim.coupler.subcycle if sim.coupler else 1, sim.block)
         if sim.dt > self.safety * critical * (1.0 + 1e-12):
