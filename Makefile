@@ -36,7 +36,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/strata.py --json
 
 # the paper's campaigns (examples/paper/*.toml) at demo scale, and the tables the docs draw
-# (examples/paper/results/<name>/: campaign.csv, ensemble.csv, histories.csv, probes.csv);
+# (examples/paper/results/<name>/: campaign.csv, ensemble.csv, histories.csv, probes.csv,
+# and field.csv where the campaign records the velocity field);
 # about 25 min here, the strata of the demo scale cached (Cu = 1.25 and 2, and the stiffer
 # law, pluviate nine of their own)
 paper: $(STAMP)
@@ -47,6 +48,8 @@ paper: $(STAMP)
 	  cp results/paper/$$n/campaign.csv results/paper/$$n/ensemble.csv \
 	     results/paper/$$n/histories.csv results/paper/$$n/probes.csv \
 	     examples/paper/results/$$n/; \
+	  if [ -f results/paper/$$n/field.csv ]; then \
+	    cp results/paper/$$n/field.csv examples/paper/results/$$n/; fi; \
 	done
 
 clean:

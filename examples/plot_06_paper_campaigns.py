@@ -14,6 +14,7 @@ the numbers are the demo's, not the paper's (docs page *paper*).
 import csv
 from pathlib import Path
 
+import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -149,6 +150,54 @@ height_ratio = a / a[0], (H / H[0]) ** 0.6  # printed in the docs' table
 penetration_ratio = u / u[0], (H / H[0]) ** 0.4
 
 # %%
+# Fig. 7: the velocity field under the impact point
+# -------------------------------------------------
+# The grains' velocity in the x-z section (the slab |y| < 1.5 D50 binned in cells of
+# 1.5 D50, each cell's momentum over its mass), the mean over the packings of
+# ``fig07_velocity_field`` (the reference test), at 5 ms (the paper's instant A) and three
+# later instants, the block where it stands then: each arrow gives the direction, its colour
+# the speed (a logarithmic scale: the speeds span three decades).
+field = table("fig07_velocity_field", "field")
+FIELD_INSTANTS = (0.005, 0.010, 0.020, 0.030)
+SPEEDS = matplotlib.colors.LogNorm(0.01, 10.0)  # [m/s]
+fig, axes = plt.subplots(1, len(FIELD_INSTANTS), figsize=(14, 3.6), constrained_layout=True,
+                         sharey=True)
+
+
+def field_at(instant):
+    """The cells that hold grains at ``instant`` [s]."""
+    return [r for r in field if abs(r["t"] - instant) < 1e-9 and r["vz_n"] > 0]
+
+
+for ax, instant in zip(axes, FIELD_INSTANTS):
+    cells = field_at(instant)
+    x, z = column(cells, "x"), column(cells, "z")
+    vx, vz = column(cells, "vx_mean"), column(cells, "vz_mean")
+    speed = np.hypot(vx, vz)  # arrows of one length (the direction), coloured by the speed
+    arrows = ax.quiver(x, z, vx / speed, vz / speed, speed, cmap="viridis", norm=SPEEDS,
+                       scale=15.0, scale_units="width", width=0.008, pivot="middle")
+    ax.add_patch(plt.Circle((cells[0]["block_x"], cells[0]["block_z"]), RADIUS, fill=False,
+                            color="C3", lw=1.5))
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_aspect("equal")
+    ax.set_title(f"t = {instant * 1e3:g} ms", fontsize=10)
+    ax.set_xlabel("x [m]")
+axes[0].set_ylabel("z [m]")
+fig.colorbar(arrows, ax=axes, label="|v| [m/s]", shrink=0.8, extend="both")
+fig.suptitle("Fig. 7: the grains' velocity field, reference test, demo scale")
+
+
+def mean_vz(instant, x_range, z_range):
+    """The mean vz [m/s] of the cells with |x| and z in the ranges [m] at ``instant``."""
+    return float(np.mean([r["vz_mean"] for r in field_at(instant)
+                          if x_range[0] <= abs(r["x"]) < x_range[1]
+                          and z_range[0] < r["z"] < z_range[1]]))
+
+
+under_vz_5ms = mean_vz(0.005, (0.0, 0.1), (-0.4, 0.0))    # printed in the docs
+beside_vz_10ms = mean_vz(0.010, (0.3, 0.8), (-0.3, 0.0))
+
+# %%
 # Fig. 8: stresses under and beside the block
 # --------------------------------------------
 # The reference test's measurement spheres at z/R = -1.33 that fit in the demo box
@@ -210,18 +259,50 @@ axes[1].legend(fontsize=8)
 fig.suptitle("Fig. 9: u_z(t) and the coordination under the block, demo scale (BIMPAM dashed)")
 
 # %%
-# Figs. 10-13: the inclined campaign
-# ----------------------------------
-# V0 = 9.8 m/s at theta0 = 0, 20, 40 and 60 deg: the histories of a_z and a_x, and the peaks
-# (over the vertical impact's a_z,peak, as the paper's Fig. 12), the restitution
-# coefficients and the rotational energy against theta0.
+# Fig. 10: the inclined campaign
+# ------------------------------
+# V0 = 9.8 m/s at theta0 = 0, 20, 40 and 60 deg: the histories of a_z, v_z, u_z, a_x, v_x
+# and u_x.
 inclined_h = table("fig10_inclined", "histories")
 history_figure([(f"theta0 = {theta:g} deg", rows) for theta, rows in by(inclined_h, "theta0")],
-               "Figs. 10-11: histories of the inclined impacts, demo scale (BIMPAM dashed)",
+               "Fig. 10: histories of the inclined impacts, demo scale (BIMPAM dashed)",
                (("a_z_g", 1.0, "$a_z$ [g]"), ("v_z", 1.0, "$v_z$ [m/s]"),
                 ("u_z", 1e3, "$u_z$ [mm]"), ("a_x_g", 1.0, "$a_x$ [g]"),
                 ("v_x", 1.0, "$v_x$ [m/s]"), ("u_x", 1e3, "$u_x$ [mm]")))
 
+# %%
+# Fig. 11: trajectory and load path
+# ---------------------------------
+# The block's path, u_z against u_x (the packings' mean displacements at each instant), and
+# its generalised load path, the soil's force on the block F_z = m a_z against F_x = m a_x,
+# while every packing's impact lasts; BIMPAM dashed.
+fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+for (theta0, rows), colour in zip(by(inclined_h, "theta0"), COLOURS):
+    every = column(rows, "u_z_n") == column(rows, "u_z_n").max()
+    for prefix, style, label in (("", "-", f"theta0 = {theta0:g} deg"), ("bimpam_", "--", None)):
+        mean = "" if prefix else "_mean"
+        ux, uz = (column(rows, f"{prefix}u_{c}{mean}") * 1e3 for c in "xz")
+        fx, fz = (column(rows, f"{prefix}a_{c}_g{mean}") * MASS * G * 1e-3 for c in "xz")
+        keep = every if not prefix else np.isfinite(ux)
+        axes[0].plot(ux[keep], uz[keep], style, color=colour, label=label)
+        axes[1].plot(fx[keep], fz[keep], style, color=colour, lw=1 if prefix else 1.5,
+                     label=label)
+axes[0].set_xlabel("$u_x$ [mm]")
+axes[0].set_ylabel("$u_z$ [mm] (down)")
+axes[0].invert_yaxis()
+axes[1].set_xlabel("$F_x = m a_x$ [kN]")
+axes[1].set_ylabel("$F_z = m a_z$ [kN]")
+for ax in axes:
+    ax.grid(alpha=0.3)
+axes[0].legend(fontsize=8)
+fig.suptitle("Fig. 11: trajectory and load path, demo scale (BIMPAM dashed)")
+deflection = [float(np.nanmax(column(rows, "u_x_mean"))) for _, rows in by(inclined_h, "theta0")]
+
+# %%
+# Figs. 12-13: peaks, restitution and rotation
+# --------------------------------------------
+# The peaks over the vertical impact's a_z,peak (as the paper's Fig. 12), the restitution
+# coefficients and the rotational energy against theta0.
 inclined = table("fig10_inclined", "ensemble")
 theta = column(inclined, "theta0")
 upright = next(r for r in inclined if r["theta0"] == 0)

@@ -95,7 +95,8 @@ def test_the_example_campaign_files_are_valid():
     runs = {path.stem: len(Campaign.from_toml(path).runs())
             for path in [*examples.glob("campaign*.toml"), *examples.glob("paper/*.toml")]}
     assert runs == {"campaign_demo": 12, "fig03_reference": 6, "fig05_friction": 10,
-                    "fig06_heights": 24, "fig06_heights_stiff": 24, "fig10_inclined": 16,
+                    "fig06_heights": 24, "fig06_heights_stiff": 24, "fig07_velocity_field": 6,
+                    "fig10_inclined": 16,
                     "fig10_inclined_stiff": 16, "fig14_cu": 10}
 
 
@@ -117,13 +118,14 @@ def test_the_interval_is_students_and_covers_the_mean_95_percent_of_the_time():
 @pytest.fixture(scope="module")
 def small_campaign(tmp_path_factory, stratum_cache):
     """Two heights x two packings of the 1 m stratum and BIMPAM, on a local cluster of two
-    workers."""
+    workers, the velocity field recorded every 5 ms."""
     import os
 
     folder = tmp_path_factory.mktemp("campaign")
     (folder / "small.toml").write_text(SMALL_SCENE)
     (folder / "heights.toml").write_text(
-        'scene = "small.toml"\npackings = 2\n[sweep]\nheight = ["1 m", 2.0]\n')
+        'scene = "small.toml"\npackings = 2\n[set]\nfield_every = "5 ms"\n'
+        '[sweep]\nheight = ["1 m", 2.0]\n')
     old = os.environ.get("ROCKIMPACT_CACHE")
     os.environ["ROCKIMPACT_CACHE"] = str(stratum_cache)
     try:
@@ -381,6 +383,11 @@ def test_each_paper_campaign_file_runs_at_smoke_size(path, tmp_path, stratum_cac
     with open(paths["histories"]) as f:
         rows = list(csv.DictReader(f))
     assert rows and float(rows[-1]["t"]) > 0.005 and "bimpam_u_x" in rows[0]
+    if "field_every" in data["set"]:  # the velocity field, cell by cell, from 5 ms on
+        with open(paths["field"]) as f:
+            field = list(csv.DictReader(f))
+        assert {float(r["t"]) for r in field} >= {0.005}
+        assert any(float(r["vz_n"]) == 1 for r in field)
 
 
 def test_the_spheres_histories_average_the_packings(small_campaign):
@@ -402,3 +409,33 @@ def test_the_spheres_histories_average_the_packings(small_campaign):
         for row in shared:
             values = [np.interp(row["t"], t, h["coordination_0"]) for t, h in curves]
             assert row["coordination_0_mean"] == pytest.approx(np.mean(values), rel=1e-12)
+
+
+def test_the_velocity_field_averages_the_packings_cell_by_cell(small_campaign):
+    """field.csv: each cell's velocity is the mean of the packings' at the same nominal
+    instant (a multiple of field_every from the launch), the block's centre theirs too."""
+    from rockimpact.campaign.histories import field_table, launch_time
+    from rockimpact.io.results import read_results
+
+    c, folder, _ = small_campaign
+    out = folder / "out"
+    rows = field_table(c, out)
+    assert rows and {r["t"] for r in rows} >= {0.005, 0.01}
+    for runs in c.ensembles():
+        files = [read_results(out / "runs" / f"{r.key}.h5") for r in runs]
+        point = [r for r in rows if r["height"] == runs[0].point["height"] and r["t"] == 0.005]
+        for row in point:
+            values, blocks = [], []
+            for f in files:
+                field, block = f["field"], f["block"]
+                when = np.round((field["t"] - launch_time(block)) / 0.005) == 1
+                cell = when & (field["x"] == row["x"]) & (field["z"] == row["z"])
+                assert cell.sum() == 1
+                values.append(field["vz"][cell][0])
+                blocks.append(np.interp(field["t"][cell][0], block["t"], block["z"]))
+            finite = [v for v in values if np.isfinite(v)]
+            assert row["vz_n"] == len(finite)
+            if finite:
+                assert row["vz_mean"] == pytest.approx(np.mean(finite), rel=1e-12)
+            assert row["block_z"] == pytest.approx(np.mean(blocks), rel=1e-12)
+        assert any(r["vz_n"] == 2 for r in point)

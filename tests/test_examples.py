@@ -111,7 +111,8 @@ def _paper_campaigns(m):
     """Drawn from the stored tables: the peak deceleration and the penetration grow with
     the fall height (the paper's Fig. 6), and with the inclination a_z,peak falls while
     a_x,peak stands above the vertical impact's (its Sect. 6); every point holds all its
-    packings."""
+    packings. The velocity field and the trajectory as the paper describes them (its Figs. 7
+    and 11)."""
     assert np.all(np.diff(m.a) > 0) and np.all(np.diff(m.u) > 0)
     # the stiffer reading decelerates harder and penetrates less at every height
     assert np.all(m.a_stiff > m.a) and np.all(m.u_stiff < m.u)
@@ -124,6 +125,11 @@ def _paper_campaigns(m):
     # the passive one (the paper's Fig. 8); the coordination under the block falls
     assert m.under_k_min < 0.5 < 1.5 < m.beside_k_max
     assert max(m.coordination_min.values()) < 4.0
+    # the velocity field (Fig. 7): the grains under the block move down with it at 5 ms,
+    # those beside it near the surface move up at 10 ms
+    assert m.under_vz_5ms < -1.0 and m.beside_vz_10ms > 0.05
+    # the trajectory (Fig. 11) deflects further the more the launch is inclined
+    assert np.all(np.diff(m.deflection) > 0) and m.deflection[0] < 0.01
 
 
 @check("plot_07_grain_crushing")

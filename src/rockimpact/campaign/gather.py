@@ -21,7 +21,7 @@ import numpy as np
 from ..io.atomic import written_whole
 from ..summary import ImpactSummary
 from . import tasks
-from .histories import histories, probe_table
+from .histories import field_table, histories, probe_table
 from .spec import Campaign, run_key
 from .statistics import interval
 
@@ -109,7 +109,8 @@ def _ensemble(campaign: Campaign, rows: dict) -> list:
 
 def write(gathered: Gathered, campaign: Campaign, folder) -> dict:
     """campaign.csv, ensemble.csv, histories.csv and probes.csv (six significant digits),
-    campaign.h5 and the figures; returns their paths."""
+    field.csv where the runs record the velocity field, campaign.h5 and the figures; returns
+    their paths."""
     folder = Path(folder)
     paths = {"table": _write_csv(gathered.rows, folder / "campaign.csv"),
              "ensemble": _write_csv(gathered.ensemble, folder / "ensemble.csv"),
@@ -117,6 +118,9 @@ def write(gathered: Gathered, campaign: Campaign, folder) -> dict:
                                      digits=6),
              "probes": _write_csv(probe_table(campaign, folder), folder / "probes.csv",
                                   digits=6)}
+    field = field_table(campaign, folder)
+    if field:
+        paths["field"] = _write_csv(field, folder / "field.csv", digits=6)
     paths["h5"] = _write_h5(gathered, campaign, folder / "campaign.h5")
     paths["figures"] = [str(p) for p in figures(gathered, campaign, folder / "figures")]
     return paths

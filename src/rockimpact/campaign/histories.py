@@ -2,7 +2,9 @@
 a_x, v_x and u_x on a common time grid, their mean over the packings with the 95 % interval
 (:func:`rockimpact.campaign.statistics.interval`, instant by instant, over the packings whose
 impact lasts that long) and BIMPAM's beside (``DIR/histories.csv``); and the measurement
-spheres' sigma_z, k = sigma_x/sigma_z and coordination the same way (``DIR/probes.csv``).
+spheres' sigma_z, k = sigma_x/sigma_z and coordination the same way (``DIR/probes.csv``);
+and, where the runs record it (``field_every``), the velocity field of the section y = 0,
+cell by cell (``DIR/field.csv``).
 
 Times count from the launch (the block touching the surface); displacements from the
 block's centre at the launch (u_z positive into the soil); accelerations are the soil's
@@ -117,6 +119,43 @@ def probe_table(campaign: Campaign, folder, step: float = PROBE_STEP) -> list[di
             for name in names:
                 n, mean, _, half = interval([c[k] for c in on_grid[name]])
                 row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_ci95": half})
+            rows.append(row)
+    return rows
+
+
+def field_table(campaign: Campaign, folder) -> list[dict]:
+    """One row per point, instant and cell of the runs that record the velocity field
+    (:class:`~rockimpact.measure.recorders.VelocityFieldRecorder`): the point's swept keys,
+    t [s] from the launch (the nominal instant, a multiple of the scene's ``field_every``;
+    the sample is the first step at or after it), the cell's centre x, z [m], and vx, vz
+    [m/s] over the packings (``<name>_n``: the packings whose cell holds grains then, mean
+    and 95 % half-width) with the cell's mean grain count ``grains``, and the block's centre
+    then, ``block_x`` and ``block_z`` [m] (the packings' mean)."""
+    from ..io.results import read_table
+
+    rows = []
+    for runs in campaign.ensembles():
+        every = runs[0].scene.field_every
+        if not every:
+            continue
+        samples, block_at = {}, {}  # (instant, x, z) -> [(vx, vz, n) of each packing]
+        for path in _dem_fe(folder, runs):
+            field, block = read_table(path, "field"), read_table(path, "block")
+            instants = np.round((field["t"] - launch_time(block)) / every).astype(int)
+            for k, x, z, vx, vz, n in zip(instants, field["x"], field["z"], field["vx"],
+                                         field["vz"], field["n"]):
+                samples.setdefault((int(k), float(x), float(z)), []).append((vx, vz, n))
+            for k, t in dict(zip(instants, field["t"])).items():
+                block_at.setdefault(int(k), []).append(
+                    (np.interp(t, block["t"], block["x"]), np.interp(t, block["t"], block["z"])))
+        for (k, x, z), values in sorted(samples.items()):
+            row = {a: runs[0].point.get(a, "") for a in campaign.ensemble_axes()}
+            row.update({"t": k * every, "x": x, "z": z})
+            for i, name in enumerate(("vx", "vz")):
+                n, mean, _, half = interval([v[i] for v in values])
+                row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_ci95": half})
+            row["grains"] = float(np.mean([v[2] for v in values]))
+            row["block_x"], row["block_z"] = (float(c) for c in np.mean(block_at[k], axis=0))
             rows.append(row)
     return rows
 

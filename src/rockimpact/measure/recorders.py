@@ -12,6 +12,7 @@ from ..coupling.energy import CoupledEnergy
 from ..roles import Recorder
 from ..tables import BLOCK_COLUMNS, BLOCK_UNITS, Table
 from ..triggers import Every, Trigger
+from .field import SectionGrid, section_velocity
 from .sphere import measure_spheres
 
 #: Energy table [J]: time [s], kinetic (translational), rotational, elastic (contacts),
@@ -98,3 +99,24 @@ class CoupledEnergyRecorder(Recorder):
     def record(self, snapshot) -> None:
         e = snapshot.coupled_energy().as_dict()
         self.table.append(snapshot.time, *(e[c] for c in self.table.columns[1:]))
+
+
+class VelocityFieldRecorder(Recorder):
+    """The grains' velocity field in the section y = 0 (:func:`~rockimpact.measure.field.
+    section_velocity` on ``grid``, a :class:`~rockimpact.measure.field.SectionGrid`): one
+    row per cell and sample, columns t [s], x, z (the cell's centre) [m], vx, vz [m/s] (NaN
+    in an empty cell) and n (its grains) [-]; sampled on ``trigger`` (e.g.
+    ``Every(seconds=0.005)``)."""
+
+    COLUMNS = ("t", "x", "z", "vx", "vz", "n")
+
+    def __init__(self, grid: SectionGrid, trigger: Trigger):
+        self.grid, self.trigger = grid, trigger
+        self.table = Table(self.COLUMNS, {"t": "s", "x": "m", "z": "m", "vx": "m/s",
+                                          "vz": "m/s", "n": "-"})
+
+    def record(self, snapshot) -> None:
+        p = snapshot.particles
+        cells = section_velocity(self.grid, p.position, p.velocity, p.mass)
+        for row in zip(*(cells[c] for c in self.COLUMNS[1:])):
+            self.table.append(snapshot.time, *row)

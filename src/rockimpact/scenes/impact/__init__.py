@@ -3,7 +3,7 @@ stages (``stages``), the run and its report (``runner``), the figures (``plots``
 
 from .runner import (
     COORDINATION_Z_OVER_R, PROBES_X_OVER_R, PROBES_Z_OVER_R, ImpactRun, ImpactStart,
-    bimpam_beside, probe_centres, probe_radius, resume, run, start_impact, write_run,
+    bimpam_beside, field_grid, probe_centres, probe_radius, resume, run, start_impact, write_run,
 )
 from .scene import SCALES, UNITS, ImpactScene, scene_dict
 from .stages import (
@@ -14,7 +14,7 @@ from .stages import (
 
 __all__ = ["COORDINATION_Z_OVER_R", "ImpactRun", "ImpactScene", "ImpactStart",
            "PROBES_X_OVER_R", "PROBES_Z_OVER_R", "Prepared", "SCALES", "SETTLING_RESTITUTION",
-           "Stratum", "UNITS", "bimpam_beside", "far_field", "far_field_material",
+           "Stratum", "UNITS", "bimpam_beside", "far_field", "far_field_material", "field_grid",
            "impact_operations", "pluviated_stratum", "prepare", "probe_centres",
            "probe_radius", "resume", "run", "scene_dict", "settle", "settling_operations",
            "start_impact", "stratum_from_file", "stratum_impedance", "write_run"]

@@ -11,7 +11,10 @@ import numpy as np
 
 from ...dem.block import rebounded
 from ...measure.guard import EnergyGuard
-from ...measure.recorders import BlockRecorder, CoupledEnergyRecorder, ProbeRecorder
+from ...measure.field import SectionGrid
+from ...measure.recorders import (
+    BlockRecorder, CoupledEnergyRecorder, ProbeRecorder, VelocityFieldRecorder,
+)
 from ...summary import ImpactSummary
 from ...triggers import At, Every, When
 from .scene import ImpactScene
@@ -33,7 +36,8 @@ class ImpactRun:
     prepared : Prepared
         The stages' simulation and reports.
     tables : dict of Table
-        "block" (every step), "energy" and "probes".
+        "block" (every step), "energy" and "probes"; "field" (the velocity field of the
+        section y = 0) if the scene asks for it, "grading" if the grains break.
     summary : ImpactSummary
         The block's response.
     report : dict
@@ -66,6 +70,20 @@ def probe_radius(scene: ImpactScene) -> float:
     return min(10.0 * scene.d50, 0.25 * scene.dem_width, 0.3 * scene.dem_depth)
 
 
+#: The velocity field's cells: squares of this many D50 in the section y = 0, over the slab
+#: |y| < one cell (about eight grains a cell).
+FIELD_CELL_D50 = 1.5
+
+
+def field_grid(scene: ImpactScene) -> SectionGrid:
+    """The cells of the velocity field: the DEM box's x-z section (its top at z = 0), from
+    its floor to two cells above its top (grains thrown up), the same for every packing."""
+    cell = FIELD_CELL_D50 * scene.d50
+    half = 0.5 * scene.dem_width
+    return SectionGrid.covering((-half, half), (-scene.dem_depth, 2 * cell), cell,
+                                half_width=cell)
+
+
 @dataclass
 class ImpactStart:
     """What the impact's report counts from: the simulation's state at the launch, the
@@ -75,6 +93,7 @@ class ImpactStart:
     energy: CoupledEnergyRecorder
     probes: ProbeRecorder
     until: object
+    field: VelocityFieldRecorder | None
     e_start: float
     position0: np.ndarray
     v0: np.ndarray
@@ -116,8 +135,14 @@ def start_impact(prepared: Prepared) -> ImpactStart:
                         context=f"; dt = {sim.dt:.4g} s is {sim.dt / sim.dt_critical:.3g} of "
                                 f"the coupled critical step ({sim.dt_critical_component})")
     sim.recorders += [block, energy, probes, guard]
+    field = None
+    if scene.field_every:
+        field = VelocityFieldRecorder(field_grid(scene),
+                                      Every(seconds=scene.field_every, start=sim.time))
+        sim.recorders.append(field)
     return ImpactStart(block, energy, probes,
                        until=When(rebounded) | At(seconds=sim.time + scene.max_time),
+                       field=field,
                        e_start=guard.start_total, position0=sim.block.position.copy(),
                        v0=sim.block.velocity.copy(), step0=sim.step, t_start=sim.time,
                        phases0=dict(sim.phase_seconds), rebuilds0=sim.neighbours.rebuilds)
@@ -186,6 +211,8 @@ def _impact(prepared: Prepared, start: ImpactStart, progress: bool, checkpoints,
         interrupted = True
     tables = {"block": start.block.table, "energy": start.energy.table,
               "probes": start.probes.table}
+    if start.field is not None:
+        tables["field"] = start.field.table
     breakage = breakage_of(sim)
     if breakage is not None:  # the grain-size curves before and after
         tables["grading"] = breakage.grading_table(sim.particles)

@@ -108,6 +108,9 @@ class ImpactScene:
         Coefficient of variation of the grains' strengths [-].
     comminution_limit : float
         d_lim: grains smaller than this never break [m] (a quarter of 52.5 mm).
+    field_every : float
+        Record the grains' velocity field in the section y = 0 (the paper's Fig. 7) every
+        this long from the launch [s]; 0: not recorded.
     """
 
     height: float = paper.FALL_HEIGHT
@@ -148,6 +151,7 @@ class ImpactScene:
     size_exp: float = 0.3
     strength_cv: float = 0.3
     comminution_limit: float = 0.013
+    field_every: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):  # and store plain Python numbers (the cache keys hash them)
@@ -239,10 +243,12 @@ class ImpactScene:
     def identity(self) -> dict:
         """The values that define the scene (SI): every key, less the law's keys of a linear
         scene and the crushing keys of grains that do not break, so that the keys added for
-        Hertzian and crushable grains leave the runs of the others under their names."""
+        Hertzian and crushable grains leave the runs of the others under their names (and
+        ``field_every`` of a run that records no velocity field)."""
         values = asdict(self)
         unused = [] if self.contact == "hertz" else ["contact", *HERTZ_KEYS]
         unused += [] if self.crushable else ["crushable", *CRUSHING_KEYS]
+        unused += [] if self.field_every else ["field_every"]
         return {k: v for k, v in values.items() if k not in unused}
 
     # ------------------------------------------------------------ components
@@ -294,7 +300,7 @@ UNITS = {
     "safety": "-", "equilibrium_time": "s", "max_time": "s", "sample_every": "steps",
     "seed": "-", "contact": "", "grain_shear_modulus": "Pa", "grain_poisson": "-",
     "crushable": "-", "sigma_lim0": "Pa", "strength_d0": "m", "size_exp": "-",
-    "strength_cv": "-", "comminution_limit": "m",
+    "strength_cv": "-", "comminution_limit": "m", "field_every": "s",
 }
 #: The grains' contact laws, and the keys only Hertz-Mindlin reads
 CONTACTS = ("linear", "hertz")
@@ -305,7 +311,7 @@ CRUSHING_KEYS = ("sigma_lim0", "strength_d0", "size_exp", "strength_cv", "commin
 KINDS = {"float": float, "int": int, "str": str}
 #: Keys that may be zero, and keys that must be positive (others have their own checks).
 NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_time", "seed",
-               "size_exp", "strength_cv")
+               "size_exp", "strength_cv", "field_every")
 POSITIVE = ("height", "block_radius", "block_mass", "dem_width", "dem_depth", "d50",
             "grain_density", "kn_over_d", "kt_ratio", "thickness", "element_size", "young",
             "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every",
