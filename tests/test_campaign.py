@@ -95,9 +95,10 @@ def test_the_example_campaign_files_are_valid():
     runs = {path.stem: len(Campaign.from_toml(path).runs())
             for path in [*examples.glob("campaign*.toml"), *examples.glob("paper/*.toml")]}
     assert runs == {"campaign_demo": 12, "fig03_reference": 6, "fig05_friction": 10,
+                    "fig03_reference_stiff": 6, "fig05_friction_stiff": 10,
                     "fig06_heights": 24, "fig06_heights_stiff": 24, "fig07_velocity_field": 6,
-                    "fig10_inclined": 16,
-                    "fig10_inclined_stiff": 16, "fig14_cu": 10}
+                    "fig10_inclined": 16, "fig10_inclined_stiff": 16, "fig14_cu": 10,
+                    "fig14_cu_stiff": 10, "fig15_crushing": 42}
 
 
 def test_the_interval_is_students_and_covers_the_mean_95_percent_of_the_time():
@@ -363,13 +364,16 @@ def test_each_paper_campaign_file_runs_at_smoke_size(path, tmp_path, stratum_cac
     data.pop("scale", None)
     data["set"] = {**{k: v for k, v in small.items() if k not in data.get("sweep", {})},
                    **data.get("set", {})}
+    if data["set"].get("contact") == "hertz":  # softer grains: their stratum rains in seconds
+        data["set"].setdefault("grain_shear_modulus", "1 GPa")
     data.pop("packings", None)
     data["seeds"] = data.get("seeds", [1])[:1]
     # the last point the 1 m stratum holds (the largest inclination, height, friction; not
     # Cu = 2, whose grains need a deeper box)
     sweep = data.pop("sweep", {})
     for k in reversed(range(max([len(v) for v in sweep.values()], default=1))):
-        data["point"] = [{key: values[k] for key, values in sweep.items()}]
+        data["point"] = [{key: values[min(k, len(values) - 1)]
+                          for key, values in sweep.items()}]
         try:
             c = Campaign.from_dict(data)
             break
@@ -383,6 +387,7 @@ def test_each_paper_campaign_file_runs_at_smoke_size(path, tmp_path, stratum_cac
     with open(paths["histories"]) as f:
         rows = list(csv.DictReader(f))
     assert rows and float(rows[-1]["t"]) > 0.005 and "bimpam_u_x" in rows[0]
+    assert ("field" in paths) == ("field_every" in data["set"])
     if "field_every" in data["set"]:  # the velocity field, cell by cell, from 5 ms on
         with open(paths["field"]) as f:
             field = list(csv.DictReader(f))
@@ -414,7 +419,8 @@ def test_the_spheres_histories_average_the_packings(small_campaign):
 def test_the_velocity_field_averages_the_packings_cell_by_cell(small_campaign):
     """field.csv: each cell's velocity is the mean of the packings' at the same nominal
     instant (a multiple of field_every from the launch), the block's centre theirs too."""
-    from rockimpact.campaign.histories import field_table, launch_time
+    from rockimpact.campaign.field import field_table
+    from rockimpact.campaign.histories import launch_time
     from rockimpact.io.results import read_results
 
     c, folder, _ = small_campaign

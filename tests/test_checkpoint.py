@@ -23,17 +23,20 @@ def impact(*args) -> tuple[int, dict]:
 
 
 def same_tables(a: dict, b: dict) -> list:
-    """The columns of the block, energy and probe tables that differ between two runs."""
-    return [(name, column) for name in ("block", "energy", "probes") for column in a[name]
-            if not np.array_equal(a[name][column], b[name][column])]
+    """The columns of the block, energy, probe and velocity-field tables that differ between
+    two runs."""
+    assert "field" in a and "field" in b
+    return [(name, column) for name in ("block", "energy", "probes", "field")
+            for column in a[name]
+            if not np.array_equal(a[name][column], b[name][column], equal_nan=True)]
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, stratum_cache):
     """The small impact without checkpoints, with one every 4 ms, and restarted from the
-    last of those (in the impact)."""
+    last of those (in the impact); each records the velocity field every 5 ms."""
     folder = tmp_path_factory.mktemp("checkpoints")
-    (folder / "scene.toml").write_text(SMALL_SCENE)
+    (folder / "scene.toml").write_text(SMALL_SCENE + 'field_every = "5 ms"\n')
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
         plain = impact(folder / "scene.toml", "--out", folder / "plain")

@@ -55,9 +55,11 @@ def test_the_grid_ends_on_its_range_and_refuses_a_bad_cell():
     grid = SectionGrid.covering((-1.0, 1.0), (-1.5, 0.27), 0.135, half_width=0.135)
     assert grid.x_edges[0] == -1.0 and grid.x_edges[-1] == 1.0
     assert grid.z_edges[-1] == pytest.approx(0.27)
-    assert np.diff(grid.x_edges).max() == pytest.approx(0.135, rel=0.05)
-    with pytest.raises(ValueError, match="cell and half_width must be positive"):
+    assert np.diff(grid.x_edges) == pytest.approx(np.full(15, 2.0 / 15))  # 14.8 cells: 15
+    with pytest.raises(ParameterError, match=r"cell must be positive, got 0 \[m\]"):
         SectionGrid.covering((0, 1), (0, 1), 0.0, half_width=0.1)
+    with pytest.raises(ParameterError, match=r"z_range must be \(lo, hi\) with lo < hi"):
+        SectionGrid.covering((0, 1), (1, 0), 0.1, half_width=0.1)
 
 
 def test_field_every_is_checked_and_enters_the_run_key_only_when_used():
@@ -66,10 +68,15 @@ def test_field_every_is_checked_and_enters_the_run_key_only_when_used():
 
     plain = ImpactScene()
     assert "field_every" not in plain.identity()
+    # the key of the stored reference run (fig03_reference, seed 1) is unchanged
+    reference = ImpactScene.from_dict({"scale": "demo", "height": "4.9 m", "seed": 1})
+    assert run_key("dem-fe", reference) == "dem-fe-46a4a640e25c5288"
     assert "field_every" in ImpactScene(field_every=0.005).identity()
     assert run_key("dem-fe", ImpactScene(field_every=0.005)) != run_key("dem-fe", plain)
     with pytest.raises(ParameterError, match=r"field_every.*\[s\]"):
         ImpactScene(field_every=-0.005)
+    with pytest.raises(ParameterError, match="field_every 0.2 s is longer than the impact"):
+        ImpactScene(field_every=0.2, max_time=0.1)
 
 
 def test_an_impact_records_the_field_at_its_instants(stratum_cache, monkeypatch):

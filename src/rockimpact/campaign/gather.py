@@ -5,7 +5,7 @@ its packings (``DIR/ensemble.csv``, and in ``campaign.h5``) and the figures of t
 all of it.
 
 Ensemble statistics: :func:`rockimpact.campaign.statistics.interval`; the time histories:
-:mod:`rockimpact.campaign.histories`.
+:mod:`rockimpact.campaign.histories`; the velocity field: :mod:`rockimpact.campaign.field`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ import numpy as np
 from ..io.atomic import written_whole
 from ..summary import ImpactSummary
 from . import tasks
-from .histories import field_table, histories, probe_table
+from .field import field_table
+from .histories import histories, probe_table
 from .spec import Campaign, run_key
 from .statistics import interval
 

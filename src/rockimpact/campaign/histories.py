@@ -2,9 +2,7 @@
 a_x, v_x and u_x on a common time grid, their mean over the packings with the 95 % interval
 (:func:`rockimpact.campaign.statistics.interval`, instant by instant, over the packings whose
 impact lasts that long) and BIMPAM's beside (``DIR/histories.csv``); and the measurement
-spheres' sigma_z, k = sigma_x/sigma_z and coordination the same way (``DIR/probes.csv``);
-and, where the runs record it (``field_every``), the velocity field of the section y = 0,
-cell by cell (``DIR/field.csv``).
+spheres' sigma_z, k = sigma_x/sigma_z and coordination the same way (``DIR/probes.csv``).
 
 Times count from the launch (the block touching the surface); displacements from the
 block's centre at the launch (u_z positive into the soil); accelerations are the soil's
@@ -74,7 +72,7 @@ def histories(campaign: Campaign, folder, step: float = STEP) -> list[dict]:
     for runs in campaign.ensembles():
         first = runs[0]
         curves = [block_histories(read_table(path, "block"), True)
-                  for path in _dem_fe(folder, runs)]
+                  for path in dem_fe_files(folder, runs)]
         bimpam_path = tasks.run_path(folder, run_key("bimpam", first.scene))
         bimpam = (block_histories(read_table(bimpam_path, "block"), False)
                   if "bimpam" in campaign.models and bimpam_path.exists() else None)
@@ -106,7 +104,7 @@ def probe_table(campaign: Campaign, folder, step: float = PROBE_STEP) -> list[di
     rows = []
     for runs in campaign.ensembles():
         curves = [probe_histories(read_table(path, "block"), read_table(path, "probes"))
-                  for path in _dem_fe(folder, runs)]
+                  for path in dem_fe_files(folder, runs)]
         curves = [c for c in curves if len(c[0])]
         if not curves:
             continue
@@ -123,44 +121,7 @@ def probe_table(campaign: Campaign, folder, step: float = PROBE_STEP) -> list[di
     return rows
 
 
-def field_table(campaign: Campaign, folder) -> list[dict]:
-    """One row per point, instant and cell of the runs that record the velocity field
-    (:class:`~rockimpact.measure.recorders.VelocityFieldRecorder`): the point's swept keys,
-    t [s] from the launch (the nominal instant, a multiple of the scene's ``field_every``;
-    the sample is the first step at or after it), the cell's centre x, z [m], and vx, vz
-    [m/s] over the packings (``<name>_n``: the packings whose cell holds grains then, mean
-    and 95 % half-width) with the cell's mean grain count ``grains``, and the block's centre
-    then, ``block_x`` and ``block_z`` [m] (the packings' mean)."""
-    from ..io.results import read_table
-
-    rows = []
-    for runs in campaign.ensembles():
-        every = runs[0].scene.field_every
-        if not every:
-            continue
-        samples, block_at = {}, {}  # (instant, x, z) -> [(vx, vz, n) of each packing]
-        for path in _dem_fe(folder, runs):
-            field, block = read_table(path, "field"), read_table(path, "block")
-            instants = np.round((field["t"] - launch_time(block)) / every).astype(int)
-            for k, x, z, vx, vz, n in zip(instants, field["x"], field["z"], field["vx"],
-                                         field["vz"], field["n"]):
-                samples.setdefault((int(k), float(x), float(z)), []).append((vx, vz, n))
-            for k, t in dict(zip(instants, field["t"])).items():
-                block_at.setdefault(int(k), []).append(
-                    (np.interp(t, block["t"], block["x"]), np.interp(t, block["t"], block["z"])))
-        for (k, x, z), values in sorted(samples.items()):
-            row = {a: runs[0].point.get(a, "") for a in campaign.ensemble_axes()}
-            row.update({"t": k * every, "x": x, "z": z})
-            for i, name in enumerate(("vx", "vz")):
-                n, mean, _, half = interval([v[i] for v in values])
-                row.update({f"{name}_n": n, f"{name}_mean": mean, f"{name}_ci95": half})
-            row["grains"] = float(np.mean([v[2] for v in values]))
-            row["block_x"], row["block_z"] = (float(c) for c in np.mean(block_at[k], axis=0))
-            rows.append(row)
-    return rows
-
-
-def _dem_fe(folder, runs) -> list:
+def dem_fe_files(folder, runs) -> list:
     """The files of the finished DEM-FE runs among ``runs``."""
     paths = [tasks.run_path(folder, r.key) for r in runs if r.model == "dem-fe"]
     return [p for p in paths if p.exists()]

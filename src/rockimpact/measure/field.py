@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
+
 
 @dataclass(frozen=True)
 class SectionGrid:
@@ -31,11 +33,16 @@ class SectionGrid:
 
     @classmethod
     def covering(cls, x_range, z_range, cell: float, half_width: float) -> "SectionGrid":
-        """Cells of side ``cell`` [m] (the last ones of each axis stretched to end on the
-        range) over ``x_range`` and ``z_range`` (lo, hi) [m]."""
-        if not cell > 0 or not half_width > 0:
-            raise ValueError(f"cell and half_width must be positive, got {cell:g} and "
-                             f"{half_width:g} [m]")
+        """Cells of about ``cell`` [m] a side over ``x_range`` and ``z_range`` (lo, hi) [m]:
+        the whole number of cells nearest to each range's length over ``cell``, stretched
+        or shrunk alike to end on the range."""
+        for name, value in (("cell", cell), ("half_width", half_width)):
+            if not value > 0:
+                raise ParameterError(f"{name} must be positive, got {value:g} [m]")
+        for name, (lo, hi) in (("x_range", x_range), ("z_range", z_range)):
+            if not lo < hi:
+                raise ParameterError(f"{name} must be (lo, hi) with lo < hi, got ({lo:g}, "
+                                     f"{hi:g}) [m]")
         return cls(_edges(*x_range, cell), _edges(*z_range, cell), float(half_width))
 
     @property

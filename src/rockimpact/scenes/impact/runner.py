@@ -71,7 +71,7 @@ def probe_radius(scene: ImpactScene) -> float:
 
 
 #: The velocity field's cells: squares of this many D50 in the section y = 0, over the slab
-#: |y| < one cell (about eight grains a cell).
+#: |y| < one cell (about 11 grains a full cell in the demo's strata).
 FIELD_CELL_D50 = 1.5
 
 
@@ -93,7 +93,6 @@ class ImpactStart:
     energy: CoupledEnergyRecorder
     probes: ProbeRecorder
     until: object
-    field: VelocityFieldRecorder | None
     e_start: float
     position0: np.ndarray
     v0: np.ndarray
@@ -101,6 +100,7 @@ class ImpactStart:
     t_start: float
     phases0: dict
     rebuilds0: int
+    field: VelocityFieldRecorder | None = None  # last, with a default: older checkpoints
 
 
 #: The coupled ledger's gain that stops an impact as unstable, as a fraction of the block's

@@ -177,6 +177,9 @@ class ImpactScene:
             raise ParameterError("crushable = 1 needs contact = 'hertz' (the breakage "
                                  f"criterion is a Hertz contact pressure), got contact = "
                                  f"{self.contact!r}")
+        if self.field_every > self.max_time:
+            raise ParameterError(f"field_every {self.field_every:g} s is longer than the impact "
+                                 f"(max_time {self.max_time:g} s): no field would be recorded")
         self._check_components()
         far_field_backend(self.farfield)  # a registered backend, or an error that lists them
         if self.impedance not in ("paper", "matched"):

@@ -34,6 +34,7 @@ import numpy as np
 from ...coupling.wallzone import WallZoneCoupler
 from ...dem.checks import critical_time_step
 from ...dem.walls import box_planes
+from ...errors import ParameterError
 from ...farfield.absorbing import LysmerKuhlemeyer, MassProportionalDamping
 from ...farfield.backends import far_field_backend
 from ...farfield.geostatic import SetDamping, StartGeostatic, SwitchToAbsorbing
@@ -98,6 +99,14 @@ class Stratum:
         return cache_key(self.parameters, self.seed)
 
 
+def _check_field_every(scene: ImpactScene, dt: float) -> None:
+    """The velocity field's samples must lie at least two steps apart, so that each takes
+    its own instant (checked once the step is known, before stage iii)."""
+    if scene.field_every and scene.field_every < 2.0 * dt:
+        raise ParameterError(f"field_every {scene.field_every:g} s is shorter than two time "
+                             f"steps (dt = {dt:.3g} s): the field's samples would merge")
+
+
 def pluviated_stratum(scene: ImpactScene, progress: bool = False) -> Stratum:
     """The scene's stratum from the cache, pluviated into it the first time."""
     from ...io.packings import cached_packing
@@ -114,7 +123,6 @@ def stratum_from_file(path, scene: ImpactScene) -> Stratum:
     masses) are taken as they are; the scene's contact law acts on them."""
     from pathlib import Path
 
-    from ...errors import ParameterError
     from ...io.packings import load_packing
 
     path = Path(path)
@@ -280,6 +288,7 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     sim = Simulation(packing, settling, coupler=WallZoneCoupler(ff, subcycle=scene.subcycle),
                      dt=impact_time_step(scene, packing, ff, settling), backend=backend,
                      max_initial_overlap=0.05)
+    _check_field_every(scene, sim.dt)
     sim.apply(*settling_operations(scene, material, staged))
     stages["equilibrium_seconds"] = _time.perf_counter() - t0
     facts = {k: report[k] for k in ("n_grains", "void_ratio", "k0", "coordination", "density",
