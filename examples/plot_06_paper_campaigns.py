@@ -89,18 +89,46 @@ def history_figure(groups, title, histories=HISTORIES):
 # %%
 # Fig. 3: the reference test
 # --------------------------
-# H = 4.9 m, theta0 = 0, five packings.
-reference = table("fig03_reference", "histories")
-n_reference = int(max(column(reference, "u_z_n")))
-history_figure([(f"DEM-FE, {n_reference} packings", reference)],
-               "Fig. 3: the reference test, demo scale (BIMPAM dashed)")
+# H = 4.9 m, theta0 = 0, five packings, at the paper's K_n/D50 = 90 MPa and at 190 MPa,
+# the stiffness that carries its measured wave speed (the second reading, docs page
+# *paper*; the ``_stiff`` campaigns).
+READINGS = (("", "90 MPa"), ("_stiff", "190 MPa"))
+# The paper's own scale (the 4 m cube of 141k grains in L = 6 m) over five packings, from
+# the stored tables of ``benchmarks/accuracy_paper.toml`` (the reference of docs page
+# *accuracy*), at H = 4.9 and 20 m.
+
+
+def paper_scale(kind):
+    """The rows of the paper-scale reference's table ``kind``."""
+    return [r for r in table("accuracy_paper", kind) if r.get("scale", "paper") == "paper"]
+
+
+references = [(f"demo, {label}", table(f"fig03_reference{suffix}", "histories"))
+              for suffix, label in READINGS]
+references.append(("paper scale, 90 MPa", [r for r in paper_scale("histories")
+                                           if r["height"] == 4.9]))
+n_reference = int(max(column(references[0][1], "u_z_n")))
+history_figure([(f"DEM-FE {label}, {int(max(column(rows, 'u_z_n')))} packings", rows)
+                for label, rows in references],
+               "Fig. 3: the reference test (BIMPAM dashed)")
 
 # %%
 # Fig. 5: the interparticle friction
 # ----------------------------------
-friction = table("fig05_friction", "histories")
-history_figure([(f"mu = {mu:g}", rows) for mu, rows in by(friction, "friction")],
-               "Fig. 5: friction mu, demo scale (BIMPAM dashed, the same for every mu)")
+# Both readings of the stiffness, a figure each.
+
+
+def figure_per_reading(campaign, key, symbol, title):
+    """One history figure per reading of the stiffness, a band per value of ``key`` of the
+    campaign's stored histories (BIMPAM, which has no such key, is the same in each)."""
+    for suffix, label in READINGS:
+        groups = by(table(f"{campaign}{suffix}", "histories"), key)
+        history_figure([(f"{symbol} = {value:g}", rows) for value, rows in groups],
+                       f"{title}, K_n/D50 = {label}, demo scale (BIMPAM dashed, the same for "
+                       f"every {symbol})")
+
+
+figure_per_reading("fig05_friction", "friction", "mu", "Fig. 5: friction mu")
 
 # %%
 # Fig. 6: the fall height
@@ -127,6 +155,11 @@ H_stiff, a_stiff = column(stiff, "height"), column(stiff, "a_z_peak_g_mean")
 u_stiff = column(stiff, "u_z_max_mean") * 1e3
 ax.errorbar(H_stiff, a_stiff, yerr=column(stiff, "a_z_peak_g_ci95"), fmt="^-", color="C1",
             capsize=3, label="DEM-FE, $K_n/D_{50}$ = 190 MPa")
+paper_points = paper_scale("ensemble")
+H_paper = column(paper_points, "height")
+ax.errorbar(H_paper, column(paper_points, "a_z_peak_g_mean"),
+            yerr=column(paper_points, "a_z_peak_g_ci95"), fmt="*", ms=10, color="C4",
+            capsize=3, label="DEM-FE, paper scale, 90 MPa")
 ax.plot(H, column(heights, "bimpam_a_z_peak_g"), "s--", color="C0", label="BIMPAM")
 ax.plot(smooth, labiouse_peak_force(smooth, MASS, RADIUS, plate_modulus) / (MASS * G), "k-",
         lw=1, label=f"Labiouse, $M_E$ = {plate_modulus / 1e6:.1f} MPa")
@@ -137,6 +170,9 @@ ax.errorbar(H, u, yerr=u_ci, fmt="o-", color="C3", capsize=3,
             label="DEM-FE, 90 MPa (95 %)")
 ax.errorbar(H_stiff, u_stiff, yerr=column(stiff, "u_z_max_ci95") * 1e3, fmt="^-", color="C1",
             capsize=3, label="DEM-FE, $K_n/D_{50}$ = 190 MPa")
+ax.errorbar(H_paper, column(paper_points, "u_z_max_mean") * 1e3,
+            yerr=column(paper_points, "u_z_max_ci95") * 1e3, fmt="*", ms=10, color="C4",
+            capsize=3, label="DEM-FE, paper scale, 90 MPa")
 ax.plot(H, column(heights, "bimpam_u_z_max") * 1e3, "s--", color="C0", label="BIMPAM")
 ax.plot(smooth, u[0] * (smooth / H[0]) ** 0.4, "k:", lw=1, label="$(H/4.9)^{0.4}$")
 ax.set_ylabel("$u_{z,max}$ [mm]")
@@ -145,7 +181,7 @@ for ax in axes:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
 fig.suptitle(f"Fig. 6: the fall height, demo scale ({int(heights[0]['n'])} packings a "
-             "height)")
+             "height; the paper's scale at 4.9 and 20 m, five)")
 height_ratio = a / a[0], (H / H[0]) ** 0.6  # printed in the docs' table
 penetration_ratio = u / u[0], (H / H[0]) ** 0.4
 
@@ -154,48 +190,57 @@ penetration_ratio = u / u[0], (H / H[0]) ** 0.4
 # -------------------------------------------------
 # The grains' velocity in the x-z section (the slab |y| < 1.5 D50 binned in cells of
 # 1.5 D50, each cell's momentum over its mass), the mean over the packings of
-# ``fig07_velocity_field`` (the reference test), at 5 ms (the paper's instant A) and three
+# ``fig07_velocity_field`` (the reference test; below it ``fig03_reference_stiff``, the
+# second reading of the stiffness), at 5 ms (the paper's instant A) and three
 # later instants, the block where it stands then: each arrow gives the direction, its colour
-# the speed (a logarithmic scale: the speeds span three decades).
-field = table("fig07_velocity_field", "field")
+# the speed (a logarithmic scale: the speeds span four decades, those below 1 cm/s drawn in
+# its lowest colour).
+FIELDS = (("90 MPa", table("fig07_velocity_field", "field")),
+          ("190 MPa", table("fig03_reference_stiff", "field")))
 FIELD_INSTANTS = (0.005, 0.010, 0.020, 0.030)
 SPEEDS = matplotlib.colors.LogNorm(0.01, 10.0)  # [m/s]
-fig, axes = plt.subplots(1, len(FIELD_INSTANTS), figsize=(14, 3.6), constrained_layout=True,
-                         sharey=True)
+fig, axes = plt.subplots(len(FIELDS), len(FIELD_INSTANTS), figsize=(14, 6.6),
+                         constrained_layout=True, sharex=True, sharey=True)
 
 
-def field_at(instant):
-    """The cells that hold grains at ``instant`` [s]."""
+def field_at(field, instant):
+    """The cells of ``field`` that hold grains at ``instant`` [s]."""
     return [r for r in field if abs(r["t"] - instant) < 1e-9 and r["vz_n"] > 0]
 
 
-for ax, instant in zip(axes, FIELD_INSTANTS):
-    cells = field_at(instant)
-    x, z = column(cells, "x"), column(cells, "z")
-    vx, vz = column(cells, "vx_mean"), column(cells, "vz_mean")
-    speed = np.hypot(vx, vz)  # arrows of one length (the direction), coloured by the speed
-    arrows = ax.quiver(x, z, vx / speed, vz / speed, speed, cmap="viridis", norm=SPEEDS,
-                       scale=15.0, scale_units="width", width=0.008, pivot="middle")
-    ax.add_patch(plt.Circle((cells[0]["block_x"], cells[0]["block_z"]), RADIUS, fill=False,
-                            color="C3", lw=1.5))
-    ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.set_aspect("equal")
-    ax.set_title(f"t = {instant * 1e3:g} ms", fontsize=10)
+for row, (label, field) in zip(axes, FIELDS):
+    for ax, instant in zip(row, FIELD_INSTANTS):
+        cells = field_at(field, instant)
+        ax.set_title(f"t = {instant * 1e3:g} ms, K_n/D50 = {label}", fontsize=9)
+        if not cells:  # every packing's impact had ended
+            continue
+        x, z = column(cells, "x"), column(cells, "z")
+        vx, vz = column(cells, "vx_mean"), column(cells, "vz_mean")
+        speed = np.hypot(vx, vz)  # arrows of one length (the direction), coloured by speed
+        arrows = ax.quiver(x, z, vx / speed, vz / speed, speed, cmap="viridis", norm=SPEEDS,
+                           scale=15.0, scale_units="width", width=0.008, pivot="middle")
+        ax.add_patch(plt.Circle((cells[0]["block_x"], cells[0]["block_z"]), RADIUS,
+                                fill=False, color="C3", lw=1.5))
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.set_aspect("equal")
+    row[0].set_ylabel("z [m]")
+for ax in axes[-1]:
     ax.set_xlabel("x [m]")
-axes[0].set_ylabel("z [m]")
-fig.colorbar(arrows, ax=axes, label="|v| [m/s]", shrink=0.8, extend="both")
+fig.colorbar(arrows, ax=axes, label="|v| [m/s]", shrink=0.6, extend="both")
 fig.suptitle("Fig. 7: the grains' velocity field, reference test, demo scale")
 
 
-def mean_vz(instant, x_range, z_range):
-    """The mean vz [m/s] of the cells with |x| and z in the ranges [m] at ``instant``."""
-    return float(np.mean([r["vz_mean"] for r in field_at(instant)
+def mean_vz(field, instant, x_range, z_range):
+    """The mean vz [m/s] of the cells of ``field`` with |x| and z in the ranges [m] at
+    ``instant``."""
+    return float(np.mean([r["vz_mean"] for r in field_at(field, instant)
                           if x_range[0] <= abs(r["x"]) < x_range[1]
                           and z_range[0] < r["z"] < z_range[1]]))
 
 
-under_vz_5ms = mean_vz(0.005, (0.0, 0.1), (-0.4, 0.0))    # printed in the docs
-beside_vz_10ms = mean_vz(0.010, (0.3, 0.8), (-0.3, 0.0))
+# under the block at 5 ms, beside it near the surface at 10 ms (printed in the docs)
+under_vz_5ms = [mean_vz(field, 0.005, (0.0, 0.1), (-0.4, 0.0)) for _, field in FIELDS]
+beside_vz_10ms = [mean_vz(field, 0.010, (0.3, 0.8), (-0.3, 0.0)) for _, field in FIELDS]
 
 # %%
 # Fig. 8: stresses under and beside the block
@@ -203,60 +248,79 @@ beside_vz_10ms = mean_vz(0.010, (0.3, 0.8), (-0.3, 0.0))
 # The reference test's measurement spheres at z/R = -1.33 that fit in the demo box
 # (x/R = 0 and 1.11; the paper's also 2.22 and 3.33): sigma_z (compression positive here)
 # and k = sigma_x/sigma_z against Rankine's active and passive coefficients at
-# phi' = 35 deg, which the paper draws beside them.
-spheres = table("fig03_reference", "probes")
+# phi' = 35 deg, which the paper draws beside them; both readings of the stiffness at demo
+# scale, and the paper's scale, whose box holds the sphere at x/R = 2.22 too.
 K_ACTIVE = (1 - np.sin(np.radians(35))) / (1 + np.sin(np.radians(35)))
 K_PASSIVE = 1.0 / K_ACTIVE
-fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
-for k, (x_over_r, colour) in enumerate(((0.0, "C3"), (1.11, "C0"))):
-    every = column(spheres, f"sigma_z_{k}_n") == max(column(spheres, f"sigma_z_{k}_n"))
-    t = column(spheres, "t")[every] * 1e3
-    for ax, name, scale in ((axes[0], f"sigma_z_{k}", -1e-3), (axes[1], f"k_{k}", 1.0)):
-        mean = column(spheres, f"{name}_mean")[every] * scale
-        half = np.abs(column(spheres, f"{name}_ci95")[every] * scale)
-        ax.plot(t, mean, "o-", ms=3, color=colour, label=f"x/R = {x_over_r:g}")
-        ax.fill_between(t, mean - half, mean + half, color=colour, alpha=0.2, linewidth=0)
-axes[1].axhline(K_ACTIVE, color="k", ls=":", lw=1, label="$k_a$ (35 deg)")
-axes[1].axhline(K_PASSIVE, color="k", ls="--", lw=1, label="$k_p$ (35 deg)")
-axes[1].set_yscale("log")
-axes[0].set_ylabel(r"$\sigma_z$ [kPa]")
-axes[1].set_ylabel(r"$k = \sigma_x/\sigma_z$")
-for ax in axes:
-    ax.set_xlabel("t [ms]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-fig.suptitle("Fig. 8: the spheres at z/R = -1.33, reference test, demo scale")
-under_k_min = float(np.nanmin(column(spheres, "k_0_mean")))
-beside_k_max = float(np.nanmax(column(spheres, "k_1_mean")))
+fig, grid = plt.subplots(2, 2, figsize=(10, 7.2), constrained_layout=True)
+SPHERES = ((0.0, "C3"), (1.11, "C0"), (2.22, "C2"))
+under_k_min, beside_k_max = {}, {}
+panels = [(grid[0], f"fig03_reference{suffix}", label, style)
+          for (suffix, label), style in zip(READINGS, ("o-", "^--"))]
+panels.append((grid[1], None, "paper scale", "o-"))
+for axes, name, label, style in panels:
+    spheres = (table(name, "probes") if name else
+               [r for r in paper_scale("probes") if r["height"] == 4.9])
+    for k, (x_over_r, colour) in enumerate(SPHERES):
+        if f"k_{k}_n" not in spheres[0] or (name and x_over_r > 2):  # not in the demo box
+            continue
+        every = column(spheres, f"sigma_z_{k}_n") == max(column(spheres, f"sigma_z_{k}_n"))
+        t = column(spheres, "t")[every] * 1e3
+        for ax, quantity, scale in ((axes[0], f"sigma_z_{k}", -1e-3), (axes[1], f"k_{k}", 1.0)):
+            mean = column(spheres, f"{quantity}_mean")[every] * scale
+            half = np.abs(column(spheres, f"{quantity}_ci95")[every] * scale)
+            ax.plot(t, mean, style, ms=3, color=colour, label=f"x/R = {x_over_r:g}, {label}")
+            ax.fill_between(t, mean - half, mean + half, color=colour, alpha=0.15,
+                            linewidth=0)
+            if quantity == "k_0":  # as drawn: while every packing's impact lasts
+                under_k_min[label] = float(np.nanmin(mean))
+            elif quantity == "k_1":
+                beside_k_max[label] = float(np.nanmax(mean))
+for axes in grid:
+    axes[1].axhline(K_ACTIVE, color="k", ls=":", lw=1, label="$k_a$ (35 deg)")
+    axes[1].axhline(K_PASSIVE, color="k", ls="-.", lw=1, label="$k_p$ (35 deg)")
+    axes[1].set_yscale("log")
+    axes[0].set_ylabel(r"$\sigma_z$ [kPa]")
+    axes[1].set_ylabel(r"$k = \sigma_x/\sigma_z$")
+    for ax in axes:
+        ax.set_xlabel("t [ms]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+fig.suptitle("Fig. 8: the spheres at z/R = -1.33, reference test\n(top: demo scale, 90 MPa "
+             "solid, 190 MPa dashed; below: the paper's scale)")
 
 # %%
 # Fig. 9: penetration and coordination for the heights
 # -----------------------------------------------------
 # u_z(t) for each fall height, and the coordination number in the sphere at z/R = -1.78
 # under the impact point (the last sphere).
-heights_h = table("fig06_heights", "histories")
-heights_p = table("fig06_heights", "probes")
-last = max(int(c.split("_")[1]) for c in heights_p[0] if c.startswith("coordination_")
-           and c.endswith("_mean"))
-fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
 coordination_min = {}
-for (height, rows), (_, probes), colour in zip(by(heights_h, "height"), by(heights_p, "height"),
-                                                COLOURS):
-    band(axes[0], rows, "u_z", 1e3, colour, f"H = {height:g} m")
-    n = column(probes, f"coordination_{last}_n")
-    every = n == n.max()
-    t, z = column(probes, "t")[every] * 1e3, column(probes, f"coordination_{last}_mean")[every]
-    half = column(probes, f"coordination_{last}_ci95")[every]
-    axes[1].plot(t, z, "o-", ms=3, color=colour, label=f"H = {height:g} m")
-    axes[1].fill_between(t, z - half, z + half, color=colour, alpha=0.2, linewidth=0)
-    coordination_min[height] = float(np.nanmin(z))
-axes[0].set_ylabel("$u_z$ [mm]")
-axes[1].set_ylabel("coordination Z at z/R = -1.78")
-for ax in axes:
-    ax.set_xlabel("t [ms]")
-    ax.grid(alpha=0.3)
-axes[1].legend(fontsize=8)
-fig.suptitle("Fig. 9: u_z(t) and the coordination under the block, demo scale (BIMPAM dashed)")
+for suffix, label in READINGS:
+    heights_h = table(f"fig06_heights{suffix}", "histories")
+    heights_p = table(f"fig06_heights{suffix}", "probes")
+    last = max(int(c.split("_")[1]) for c in heights_p[0] if c.startswith("coordination_")
+               and c.endswith("_mean"))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
+    coordination_min[label] = {}
+    for (height, rows), (_, probes), colour in zip(by(heights_h, "height"),
+                                                    by(heights_p, "height"), COLOURS):
+        band(axes[0], rows, "u_z", 1e3, colour, f"H = {height:g} m")
+        n = column(probes, f"coordination_{last}_n")
+        every = n == n.max()
+        t = column(probes, "t")[every] * 1e3
+        z = column(probes, f"coordination_{last}_mean")[every]
+        half = column(probes, f"coordination_{last}_ci95")[every]
+        axes[1].plot(t, z, "o-", ms=3, color=colour, label=f"H = {height:g} m")
+        axes[1].fill_between(t, z - half, z + half, color=colour, alpha=0.2, linewidth=0)
+        coordination_min[label][height] = float(np.nanmin(z))
+    axes[0].set_ylabel("$u_z$ [mm]")
+    axes[1].set_ylabel("coordination Z at z/R = -1.78")
+    for ax in axes:
+        ax.set_xlabel("t [ms]")
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=8)
+    fig.suptitle(f"Fig. 9: u_z(t) and the coordination under the block, K_n/D50 = {label}, "
+                 "demo scale (BIMPAM dashed)")
 
 # %%
 # Fig. 10: the inclined campaign
@@ -275,28 +339,33 @@ history_figure([(f"theta0 = {theta:g} deg", rows) for theta, rows in by(inclined
 # ---------------------------------
 # The block's path, u_z against u_x (the packings' mean displacements at each instant), and
 # its generalised load path, the soil's force on the block F_z = m a_z against F_x = m a_x,
-# while every packing's impact lasts; BIMPAM dashed.
-fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
-for (theta0, rows), colour in zip(by(inclined_h, "theta0"), COLOURS):
-    every = column(rows, "u_z_n") == column(rows, "u_z_n").max()
-    for prefix, style, label in (("", "-", f"theta0 = {theta0:g} deg"), ("bimpam_", "--", None)):
-        mean = "" if prefix else "_mean"
-        ux, uz = (column(rows, f"{prefix}u_{c}{mean}") * 1e3 for c in "xz")
-        fx, fz = (column(rows, f"{prefix}a_{c}_g{mean}") * MASS * G * 1e-3 for c in "xz")
-        keep = every if not prefix else np.isfinite(ux)
-        axes[0].plot(ux[keep], uz[keep], style, color=colour, label=label)
-        axes[1].plot(fx[keep], fz[keep], style, color=colour, lw=1 if prefix else 1.5,
-                     label=label)
-axes[0].set_xlabel("$u_x$ [mm]")
-axes[0].set_ylabel("$u_z$ [mm] (down)")
-axes[0].invert_yaxis()
-axes[1].set_xlabel("$F_x = m a_x$ [kN]")
-axes[1].set_ylabel("$F_z = m a_z$ [kN]")
-for ax in axes:
-    ax.grid(alpha=0.3)
-axes[0].legend(fontsize=8)
+# while every packing's impact lasts, under both readings of the stiffness; BIMPAM dashed.
+fig, grid = plt.subplots(2, 2, figsize=(11, 8.0), constrained_layout=True)
+deflection = {}
+for axes, (suffix, reading) in zip(grid, READINGS):
+    histories_of = by(table(f"fig10_inclined{suffix}", "histories"), "theta0")
+    for (theta0, rows), colour in zip(histories_of, COLOURS):
+        every = column(rows, "u_z_n") == column(rows, "u_z_n").max()
+        for prefix, style, label in (("", "-", f"theta0 = {theta0:g} deg"),
+                                     ("bimpam_", "--", None)):
+            mean = "" if prefix else "_mean"
+            ux, uz = (column(rows, f"{prefix}u_{c}{mean}") * 1e3 for c in "xz")
+            fx, fz = (column(rows, f"{prefix}a_{c}_g{mean}") * MASS * G * 1e-3 for c in "xz")
+            keep = every if not prefix else np.isfinite(ux)
+            axes[0].plot(ux[keep], uz[keep], style, color=colour, label=label)
+            axes[1].plot(fx[keep], fz[keep], style, color=colour, lw=1 if prefix else 1.5,
+                         label=label)
+    deflection[reading] = [float(np.nanmax(column(rows, "u_x_mean")))
+                           for _, rows in histories_of]
+    axes[0].set_ylabel(f"$u_z$ [mm] (down), K_n/D50 = {reading}")
+    axes[0].invert_yaxis()
+    axes[1].set_ylabel(f"$F_z = m a_z$ [kN], K_n/D50 = {reading}")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+grid[1][0].set_xlabel("$u_x$ [mm]")
+grid[1][1].set_xlabel("$F_x = m a_x$ [kN]")
 fig.suptitle("Fig. 11: trajectory and load path, demo scale (BIMPAM dashed)")
-deflection = [float(np.nanmax(column(rows, "u_x_mean"))) for _, rows in by(inclined_h, "theta0")]
 
 # %%
 # Figs. 12-13: peaks, restitution and rotation
@@ -329,7 +398,46 @@ fig.suptitle("Figs. 12-13: peaks, restitution and rotation against theta0, demo 
 # %%
 # Fig. 14: the uniformity coefficient
 # -----------------------------------
-cu_h = table("fig14_cu", "histories")
-history_figure([(f"Cu = {cu:g}", rows) for cu, rows in by(cu_h, "cu")],
-               "Fig. 14: the uniformity coefficient Cu, demo scale (BIMPAM dashed, the same "
-               "for every Cu)")
+figure_per_reading("fig14_cu", "cu", "Cu", "Fig. 14: the uniformity coefficient Cu")
+
+# %%
+# Fig. 15: crushable grains
+# -------------------------
+# a_z,peak against H for Hertz-Mindlin grains that do not break and the same grains
+# crushable, on the same three strata (``fig15_crushing``, crushing.md's placeholder
+# strengths), with Fig. 6's linear grains, BIMPAM and the Labiouse correlation of the
+# reference test beside; and the penetration at the highest H, rigid against crushable.
+crushing = table("fig15_crushing", "ensemble")
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.9), constrained_layout=True)
+ax = axes[0]
+for crushable, marker, colour, label in ((0, "o-", "C3", "Hertz, unbreakable"),
+                                         (1, "s-", "C2", "Hertz, crushable")):
+    rows = [r for r in crushing if r["crushable"] == crushable]
+    ax.errorbar(column(rows, "height"), column(rows, "a_z_peak_g_mean"),
+                yerr=column(rows, "a_z_peak_g_ci95"), fmt=marker, color=colour, capsize=3,
+                label=f"DEM-FE, {label}")
+ax.plot(H, a, "o:", color="0.5", label="DEM-FE, linear (Fig. 6)")
+ax.plot(H, column(heights, "bimpam_a_z_peak_g"), "s--", color="C0", label="BIMPAM")
+ax.plot(smooth, labiouse_peak_force(smooth, MASS, RADIUS, plate_modulus) / (MASS * G), "k-",
+        lw=1, label=f"Labiouse, $M_E$ = {plate_modulus / 1e6:.1f} MPa")
+ax.set_xlabel("H [m]")
+ax.set_ylabel("$a_{z,peak}$ [g]")
+crushing_h = table("fig15_crushing", "histories")
+highest = max(r["height"] for r in crushing_h)
+for crushable, colour, label in ((0, "C3", "unbreakable"), (1, "C2", "crushable")):
+    rows = [r for r in crushing_h if r["height"] == highest and r["crushable"] == crushable]
+    band(axes[1], rows, "u_z", 1e3, colour, label)
+axes[1].set_xlabel("t [ms]")
+axes[1].set_ylabel(f"$u_z$ at H = {highest:g} m [mm]")
+for ax in axes:
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+fig.suptitle("Fig. 15: rigid and crushable grains, demo scale (BIMPAM dashed)")
+crushing_heights = column([r for r in crushing if r["crushable"] == 0], "height")
+crushing_peaks = {c: column([r for r in crushing if r["crushable"] == c], "a_z_peak_g_mean")
+                  for c in (0, 1)}  # unbreakable, crushable [g], by height
+labiouse_g = labiouse_peak_force(crushing_heights, MASS, RADIUS, plate_modulus) / (MASS * G)
+crushed = [r for r in table("fig15_crushing", "campaign") if r["model"] == "dem-fe"
+           and r["crushable"] == 1]
+breaks = {h: float(np.mean([r["breakage.breaks"] for r in crushed if r["height"] == h]))
+          for h in sorted({r["height"] for r in crushed})}  # printed in the docs

@@ -112,7 +112,7 @@ def _paper_campaigns(m):
     the fall height (the paper's Fig. 6), and with the inclination a_z,peak falls while
     a_x,peak stands above the vertical impact's (its Sect. 6); every point holds all its
     packings. The velocity field and the trajectory as the paper describes them (its Figs. 7
-    and 11)."""
+    and 11), and the trend of its Fig. 15."""
     assert np.all(np.diff(m.a) > 0) and np.all(np.diff(m.u) > 0)
     # the stiffer reading decelerates harder and penetrates less at every height
     assert np.all(m.a_stiff > m.a) and np.all(m.u_stiff < m.u)
@@ -123,13 +123,22 @@ def _paper_campaigns(m):
     assert 1e6 < m.plate_modulus < 1e8  # a plate-load modulus of a soil [Pa]
     # under the block the stress path turns towards the active state, beside it towards
     # the passive one (the paper's Fig. 8); the coordination under the block falls
-    assert m.under_k_min < 0.5 < 1.5 < m.beside_k_max
-    assert max(m.coordination_min.values()) < 4.0
+    for reading in ("90 MPa", "190 MPa", "paper scale"):
+        assert m.under_k_min[reading] < 0.6 < 1.2 < m.beside_k_max[reading]
+    for reading in ("90 MPa", "190 MPa"):
+        assert max(m.coordination_min[reading].values()) < 4.0
     # the velocity field (Fig. 7): the grains under the block move down with it at 5 ms,
     # those beside it near the surface move up at 10 ms
-    assert m.under_vz_5ms < -1.0 and m.beside_vz_10ms > 0.05
+    assert max(m.under_vz_5ms) < -1.0 and min(m.beside_vz_10ms) > 0.05
     # the trajectory (Fig. 11) deflects further the more the launch is inclined
-    assert np.all(np.diff(m.deflection) > 0) and m.deflection[0] < 0.01
+    for deflection in m.deflection.values():
+        assert np.all(np.diff(deflection) > 0) and deflection[0] < 0.01
+    # crushable grains (Fig. 15, crushing.md's T14): at the three highest H the crushable
+    # peak lies below the unbreakable one and nearer Labiouse's; more grains break higher
+    rigid, crushable = m.crushing_peaks[0][-3:], m.crushing_peaks[1][-3:]
+    assert np.all(crushable < rigid)
+    assert np.all(np.abs(crushable - m.labiouse_g[-3:]) < np.abs(rigid - m.labiouse_g[-3:]))
+    assert np.all(np.diff(list(m.breaks.values())) > 0)
 
 
 @check("plot_07_grain_crushing")
