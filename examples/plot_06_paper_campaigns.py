@@ -140,42 +140,31 @@ figure_per_reading("fig05_friction", "friction", "mu", "Fig. 5: friction mu")
 # measured wave speed (250-300 m/s).
 heights = table("fig06_heights", "ensemble")
 H = column(heights, "height")
-a, a_ci = column(heights, "a_z_peak_g_mean"), column(heights, "a_z_peak_g_ci95")
-u, u_ci = column(heights, "u_z_max_mean") * 1e3, column(heights, "u_z_max_ci95") * 1e3
+a, u = column(heights, "a_z_peak_g_mean"), column(heights, "u_z_max_mean") * 1e3
 G = constants.GRAVITY
 reference_peak = table("fig03_reference", "ensemble")[0]["a_z_peak_g_mean"]
 plate_modulus = labiouse_modulus(MASS * G * reference_peak, 4.9, MASS, RADIUS)
 smooth = np.linspace(H.min(), H.max(), 100)
-fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
-ax = axes[0]
-ax.errorbar(H, a, yerr=a_ci, fmt="o-", color="C3", capsize=3,
-            label="DEM-FE, 90 MPa (95 %)")
 stiff = table("fig06_heights_stiff", "ensemble")  # K_n/D50 = 190 MPa: about 275 m/s
-H_stiff, a_stiff = column(stiff, "height"), column(stiff, "a_z_peak_g_mean")
-u_stiff = column(stiff, "u_z_max_mean") * 1e3
-ax.errorbar(H_stiff, a_stiff, yerr=column(stiff, "a_z_peak_g_ci95"), fmt="^-", color="C1",
-            capsize=3, label="DEM-FE, $K_n/D_{50}$ = 190 MPa")
-paper_points = paper_scale("ensemble")
-H_paper = column(paper_points, "height")
-ax.errorbar(H_paper, column(paper_points, "a_z_peak_g_mean"),
-            yerr=column(paper_points, "a_z_peak_g_ci95"), fmt="*", ms=10, color="C4",
-            capsize=3, label="DEM-FE, paper scale, 90 MPa")
-ax.plot(H, column(heights, "bimpam_a_z_peak_g"), "s--", color="C0", label="BIMPAM")
-ax.plot(smooth, labiouse_peak_force(smooth, MASS, RADIUS, plate_modulus) / (MASS * G), "k-",
-        lw=1, label=f"Labiouse, $M_E$ = {plate_modulus / 1e6:.1f} MPa")
-ax.plot(smooth, a[0] * (smooth / H[0]) ** 0.6, "k:", lw=1, label="$(H/4.9)^{0.6}$")
-ax.set_ylabel("$a_{z,peak}$ [g]")
-ax = axes[1]
-ax.errorbar(H, u, yerr=u_ci, fmt="o-", color="C3", capsize=3,
-            label="DEM-FE, 90 MPa (95 %)")
-ax.errorbar(H_stiff, u_stiff, yerr=column(stiff, "u_z_max_ci95") * 1e3, fmt="^-", color="C1",
-            capsize=3, label="DEM-FE, $K_n/D_{50}$ = 190 MPa")
-ax.errorbar(H_paper, column(paper_points, "u_z_max_mean") * 1e3,
-            yerr=column(paper_points, "u_z_max_ci95") * 1e3, fmt="*", ms=10, color="C4",
-            capsize=3, label="DEM-FE, paper scale, 90 MPa")
-ax.plot(H, column(heights, "bimpam_u_z_max") * 1e3, "s--", color="C0", label="BIMPAM")
-ax.plot(smooth, u[0] * (smooth / H[0]) ** 0.4, "k:", lw=1, label="$(H/4.9)^{0.4}$")
-ax.set_ylabel("$u_{z,max}$ [mm]")
+a_stiff, u_stiff = column(stiff, "a_z_peak_g_mean"), column(stiff, "u_z_max_mean") * 1e3
+ENSEMBLES = ((heights, dict(fmt="o-", color="C3", label="DEM-FE, 90 MPa (95 %)")),
+             (stiff, dict(fmt="^-", color="C1", label="DEM-FE, $K_n/D_{50}$ = 190 MPa")),
+             (paper_scale("ensemble"), dict(fmt="*", ms=10, color="C4",
+                                            label="DEM-FE, paper scale, 90 MPa")))
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+for ax, name, scale, power, axis_label in (
+        (axes[0], "a_z_peak_g", 1.0, 0.6, "$a_{z,peak}$ [g]"),
+        (axes[1], "u_z_max", 1e3, 0.4, "$u_{z,max}$ [mm]")):
+    for rows, style in ENSEMBLES:
+        ax.errorbar(column(rows, "height"), column(rows, f"{name}_mean") * scale,
+                    yerr=column(rows, f"{name}_ci95") * scale, capsize=3, **style)
+    ax.plot(H, column(heights, f"bimpam_{name}") * scale, "s--", color="C0", label="BIMPAM")
+    first = column(heights, f"{name}_mean")[0] * scale
+    ax.plot(smooth, first * (smooth / H[0]) ** power, "k:", lw=1,
+            label=f"$(H/4.9)^{{{power:g}}}$")
+    ax.set_ylabel(axis_label)
+axes[0].plot(smooth, labiouse_peak_force(smooth, MASS, RADIUS, plate_modulus) / (MASS * G),
+             "k-", lw=1, label=f"Labiouse, $M_E$ = {plate_modulus / 1e6:.1f} MPa")
 for ax in axes:
     ax.set_xlabel("H [m]")
     ax.grid(alpha=0.3)

@@ -72,6 +72,12 @@ def grading(diameter, mass, fines_mass: float = 0.0, fines_below: float = 0.0) -
     return {**at, "fines_fraction": float(fines_mass / (np.sum(mass) + fines_mass))}
 
 
+def _free_grains(particles: ParticleState) -> tuple[np.ndarray, np.ndarray]:
+    """The diameters [m] and masses [kg] (copies) of the grains not of prescribed motion."""
+    free = (particles.flags & FIXED) == 0
+    return 2.0 * particles.radius[free], particles.mass[free]
+
+
 class CapacityError(RockImpactError):
     """Breakage would make more grains than the capacity set for the run."""
 
@@ -203,11 +209,10 @@ class Breakage(Operation):
         self._sigma[p.ids[order]] = self.strength.draw(2.0 * p.radius[order],
                                                        np.random.default_rng([self.seed, 0]))
         self._next_id = int(p.ids.max(initial=-1)) + 1
-        free = (p.flags & FIXED) == 0
-        self.initial_mass = float(p.mass[free].sum())
-        self._before = (2.0 * p.radius[free], p.mass[free].copy())
+        self._before = _free_grains(p)
+        self.initial_mass = float(self._before[1].sum())
         #: The grains' D10, D50, D60 when breakage started [m]
-        self.grading_before = grading(2.0 * p.radius[free], p.mass[free])
+        self.grading_before = grading(*self._before)
         if self.capacity is None:
             self.capacity = 3 * len(p) + 1000
         if self.safety is None:
@@ -398,9 +403,7 @@ class Breakage(Operation):
     def grading_now(self, particles: ParticleState) -> dict:
         """D10, D50, D60 [m] of ``particles`` (not of prescribed motion) and the fines, and
         the fines' fraction [-] (:func:`grading`)."""
-        free = (particles.flags & FIXED) == 0
-        return grading(2.0 * particles.radius[free], particles.mass[free], self.mass_lost,
-                       self.comminution_limit)
+        return grading(*_free_grains(particles), self.mass_lost, self.comminution_limit)
 
     def grading_table(self, particles: ParticleState, points: int = 60):
         """The grain-size curves before and now: a :class:`~rockimpact.tables.Table` of
@@ -408,12 +411,11 @@ class Breakage(Operation):
         fractions finer, ``passing_before`` and ``passing_after`` (fines included) [-]."""
         from ...tables import Table
 
-        free = (particles.flags & FIXED) == 0
-        d_before, m_before = self._before or (2.0 * particles.radius[free], particles.mass[free])
+        now = _free_grains(particles)
+        d_before, m_before = self._before or now
         sizes = np.geomspace(0.25 * self.comminution_limit, float(d_before.max()), points)
         before = passing(sizes, d_before, m_before)
-        after = passing(sizes, 2.0 * particles.radius[free], particles.mass[free],
-                        self.mass_lost, self.comminution_limit)
+        after = passing(sizes, *now, self.mass_lost, self.comminution_limit)
         return Table.from_array(("d", "passing_before", "passing_after"),
                                 np.column_stack([sizes, before, after]),
                                 {"d": "m", "passing_before": "-", "passing_after": "-"})
