@@ -177,7 +177,7 @@ penetration_ratio = u / u[0], (H / H[0]) ** 0.4
 # %%
 # Fig. 7: the velocity field under the impact point
 # -------------------------------------------------
-# The grains' velocity in the x-z section (the slab |y| < 1.5 D50 binned in cells of
+# The grains' velocity in the x-z section (the slab ``|y| < 1.5 D50`` binned in cells of
 # 1.5 D50, each cell's momentum over its mass), the mean over the packings of
 # ``fig07_velocity_field`` (the reference test; below it ``fig03_reference_stiff``, the
 # second reading of the stiffness), at 5 ms (the paper's instant A) and three
@@ -220,7 +220,7 @@ fig.suptitle("Fig. 7: the grains' velocity field, reference test, demo scale")
 
 
 def mean_vz(field, instant, x_range, z_range):
-    """The mean vz [m/s] of the cells of ``field`` with |x| and z in the ranges [m] at
+    """The mean vz [m/s] of the cells of ``field`` with ``|x|`` and z in the ranges [m] at
     ``instant``."""
     return float(np.mean([r["vz_mean"] for r in field_at(field, instant)
                           if x_range[0] <= abs(r["x"]) < x_range[1]

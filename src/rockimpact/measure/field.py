@@ -1,7 +1,7 @@
 """The grains' velocity field in a vertical section (the paper's Fig. 7): the grains whose
 centres lie within ``half_width`` of the plane y = 0, binned on a regular x-z grid, each
 cell's velocity the mass-weighted mean of its grains' (the momentum over the mass of the
-cell, so that a cell's value is what its grains carry together).
+cell, so that a cell's value is what its grains carry together)::
 
     v_cell = sum_i m_i v_i / sum_i m_i,   i: |y_i| < half_width, x_i and z_i in the cell
 """
@@ -24,7 +24,7 @@ class SectionGrid:
     x_edges, z_edges : ndarray
         The cells' edges along x and z [m], increasing.
     half_width : float
-        The slab |y| < half_width whose grains are binned [m].
+        The slab ``|y| < half_width`` whose grains are binned [m].
     """
 
     x_edges: np.ndarray

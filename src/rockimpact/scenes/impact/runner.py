@@ -71,7 +71,7 @@ def probe_radius(scene: ImpactScene) -> float:
 
 
 #: The velocity field's cells: squares of this many D50 in the section y = 0, over the slab
-#: |y| < one cell (about 11 grains a full cell in the demo's strata).
+#: ``|y|`` < one cell (about 11 grains a full cell in the demo's strata).
 FIELD_CELL_D50 = 1.5
 
 
