@@ -25,13 +25,73 @@ def inclined(model):
     return [model.solve(Launch(height=4.9, theta0=math.radians(t))).summary for t in THETAS]
 
 
-def test_backends_run_the_same_bodies():
-    launch = Launch(height=4.9, theta0=math.radians(30))
+#: The backends' agreement (dt = 1e-4 s): the kernels stop the implicit update at the
+#: newton_tolerance 1e-9 of the scaled residual, the reference solves it to rounding. That
+#: iteration error, carried over the steps, is the difference; measured (history: the largest
+#: |numba - numpy| over the column's largest |value|; summary: relative): theta0 = 0: 2.0e-7
+#: (az, in the last steps before separation, where the kernels' lagged stiffness amplifies
+#: it 3-5 times a step) and 1.4e-8 (e_z); 20 deg: 8.1e-8 and 7.7e-10; 40 deg: 1.3e-9 and
+#: 6.8e-12; 60 deg: 2.0e-8 and 5.1e-10; 30 deg with 10 rad/s of spin: 1.2e-7 and 3.8e-10.
+#: With newton_tolerance = 1e-12 the inclined cases agree to 2e-11.
+HISTORY_AGREEMENT = 1e-6
+SUMMARY_AGREEMENT = 1e-7
+
+
+@pytest.mark.parametrize("theta, spin", [(0.0, 0.0), (20.0, 0.0), (40.0, 0.0), (60.0, 0.0),
+                                         (30.0, 10.0)])
+def test_the_backends_agree_on_histories_and_summaries(theta, spin):
+    """The compiled kernels against the NumPy reference, written separately from the spec:
+    the same steps, end and fall-back counts, every history column within
+    HISTORY_AGREEMENT of its largest value and every summary number within
+    SUMMARY_AGREEMENT (relative)."""
+    from rockimpact.macro.bimpam import COLUMNS
+
+    launch = Launch(height=4.9, theta0=math.radians(theta), spin=spin)
     fast = BIMPAM(dt=1e-4).solve(launch)
     plain = BIMPAM(dt=1e-4, backend="numpy").solve(launch)
-    for col in ("az", "ax", "z", "spin", "xi", "overstress"):
-        np.testing.assert_allclose(plain.table[col], fast.table[col], rtol=1e-9, atol=1e-9)
     assert plain.summary.ended == fast.summary.ended == "separation"
+    assert len(plain.table["t"]) == len(fast.table["t"])
+    for col in COLUMNS:
+        scale = np.abs(fast.table[col]).max()
+        np.testing.assert_allclose(plain.table[col], fast.table[col], rtol=0,
+                                   atol=HISTORY_AGREEMENT * scale, err_msg=col)
+    a, b = fast.summary.as_dict(), plain.summary.as_dict()
+    assert a.keys() == b.keys()
+    for key, value in a.items():
+        if isinstance(value, float):
+            assert b[key] == pytest.approx(value, rel=SUMMARY_AGREEMENT, abs=1e-300), key
+        else:
+            assert b[key] == value, key
+    for key, value in fast.ledger.items():
+        assert plain.ledger[key] == pytest.approx(value, rel=SUMMARY_AGREEMENT), key
+
+
+def test_the_reference_is_not_the_kernels_with_their_decorators_off():
+    """The numpy backend is the package macro.reference, whose functions are its own code:
+    from the kernel modules it takes only the layout of the vectors (upper-case names),
+    loads no file a second time, and the kernels keep no switch for it."""
+    import ast
+    import inspect
+    from pathlib import Path
+
+    from rockimpact.macro import bimpam, constitutive, kernels, reference
+
+    assert bimpam._backend("numpy") is reference.kernels
+    home = Path(reference.__file__).parent
+    for module in (reference.constitutive, reference.kernels):
+        assert Path(module.__file__).parent == home
+        for name, obj in vars(module).items():
+            if inspect.isfunction(obj) and obj.__module__.startswith("rockimpact"):
+                assert Path(obj.__code__.co_filename).parent == home, name
+        tree = ast.parse(Path(module.__file__).read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level == 2:
+                assert all(a.name.isupper() for a in node.names), ast.dump(node)
+            if isinstance(node, ast.Name):
+                assert node.id not in ("exec", "eval", "importlib", "_REFERENCE"), node.id
+    for compiled in (constitutive, kernels):
+        assert "_REFERENCE" not in Path(compiled.__file__).read_text()
+    assert reference.kernels.integrate is not kernels.integrate
 
 
 @pytest.mark.parametrize("height", [4.9, 38.6])
@@ -297,7 +357,7 @@ def test_the_newton_jacobian_is_the_derivative_of_the_overstress_and_rate(backen
                     up = np.array(C.overstress(*(q + step), vm, width, rho_c, False, p))
                     down = np.array(C.overstress(*(q - step), vm, width, rho_c, False, p))
                     numeric = (up - down) / (2 * step[j])
-                    analytic = np.array([dF[j], dn[j], dn[3 + j], dn[6 + j]])
+                    analytic = np.array([dF[j], *np.reshape(dn, (3, 3))[:, j]])
                     assert np.allclose(analytic, numeric, rtol=1e-5,
                                        atol=1e-5 * np.abs(numeric).max()), (tip, potential, j)
                     checked += 1

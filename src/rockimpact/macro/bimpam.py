@@ -184,7 +184,8 @@ class BIMPAM(Macroelement):
     t_max : float
         Time limit of an impact [s] (1).
     backend : str
-        "numba" (compiled) or "numpy" (the same bodies in plain Python; slow, for tests).
+        "numba" (compiled) or "numpy" (:mod:`rockimpact.macro.reference`, the model written
+        a second time from the spec with NumPy; slow, for tests).
     """
 
     def __init__(self, block: MacroBlock | None = None, parameters: BIMPAMParameters | None = None,

@@ -1,9 +1,9 @@
 """BIMPAM's constitutive update: the macroelement's springs, dashpots, capacity and the
 implicit Perzyna return (spec docs/notes/bimpam.md §2-§4).
 
-The functions here are compiled by Numba; :mod:`rockimpact.macro.reference` loads this file
-a second time with the decorators switched off (plain Python, for the tests). The vectors
-handed in: ``p`` parameters and options (``P_*``, built by :mod:`rockimpact.macro.parameters`)
+The functions here are compiled by Numba; :mod:`rockimpact.macro.reference.constitutive`
+is their NumPy reference, written separately from the spec (the tests compare the two).
+The vectors handed in: ``p`` parameters and options (``P_*``, built by :mod:`rockimpact.macro.parameters`)
 and the constitutive state ``c`` (``C_*``): spring forces, total forces, hardening, plastic
 displacements, and the soil's work ledger. The block's integration is in
 :mod:`rockimpact.macro.kernels`.
@@ -15,20 +15,13 @@ import math
 
 import numpy as np
 
-if globals().get("_REFERENCE", False):  # the plain-Python twin (macro.reference)
-    def kernel(f):
-        return f
+import numba
 
-    parallel_kernel = kernel
-    prange = range
-else:
-    import numba
+from ..jit import kernel as _digest_kernel
 
-    from ..jit import kernel as _digest_kernel
-
-    kernel = _digest_kernel(options={"cache": True})
-    parallel_kernel = _digest_kernel(parallel=True, options={"cache": True})
-    prange = numba.prange
+kernel = _digest_kernel(options={"cache": True})
+parallel_kernel = _digest_kernel(parallel=True, options={"cache": True})
+prange = numba.prange
 
 # ---- parameter vector -----------------------------------------------------------------
 (P_GAMMA, P_RHO, P_KE, P_NE, P_NU, P_ETA_N, P_ETA_T, P_ETA_R, P_BETA, P_MU, P_PSI,

@@ -1,9 +1,9 @@
 """BIMPAM's time integration: velocity Verlet for the block, with the implicit constitutive
 update of :mod:`rockimpact.macro.constitutive` for the soil (spec docs/notes/bimpam.md §4).
 
-The functions here are compiled by Numba. :mod:`rockimpact.macro.reference` loads this file
-and the constitutive one a second time with the decorators switched off, so the reference
-runs the same bodies as plain Python (tests compare the two).
+The functions here are compiled by Numba. :mod:`rockimpact.macro.reference` is their NumPy
+reference, written separately from the spec, with the same signatures and vector layouts
+(tests compare the two).
 
 Frames (spec §1, §2.11): the stratum's outward normal **n** = (sin a, cos a) and down-slope
 tangent **t** = (cos a, -sin a) in the global x-z plane. The block state is the height z_n of
@@ -29,22 +29,14 @@ import math
 
 import numpy as np
 
-if globals().get("_REFERENCE", False):  # the plain-Python twin (macro.reference)
-    def kernel(f):
-        return f
+import numba
 
-    parallel_kernel = kernel
-    prange = range
-    _constitutive = globals()["_plain_constitutive"]
-else:
-    import numba
+from . import constitutive as _constitutive
+from ..jit import kernel as _digest_kernel
 
-    from . import constitutive as _constitutive
-    from ..jit import kernel as _digest_kernel
-
-    kernel = _digest_kernel(options={"cache": True})
-    parallel_kernel = _digest_kernel(parallel=True, options={"cache": True})
-    prange = numba.prange
+kernel = _digest_kernel(options={"cache": True})
+parallel_kernel = _digest_kernel(parallel=True, options={"cache": True})
+prange = numba.prange
 
 from .constitutive import (  # noqa: E402 (the layout of the vectors: plain integers)
     C_EEL, C_F, C_FROZEN, C_H, C_HN, C_LAM, C_M, C_MN, C_SLIDES, C_SLIDING, C_V, C_WRAD,
