@@ -38,7 +38,7 @@ from ..constitutive import (  # the layout of the shared vectors and the numeric
 AXIS = np.array([1.0, 0.0, 0.0])  # the penetration direction in q^ space
 #: Complex-step size relative to |Q^| (the slopes are exact to rounding for any tiny step).
 COMPLEX_STEP = 1e-30
-#: Forward-difference step relative to |Q^_tr| where the family has no slopes (the kernels').
+#: Forward-difference step relative to norm(Q^_tr) where the family has no slopes (the kernels').
 DIFFERENCE_STEP = 1e-7
 
 
@@ -154,7 +154,7 @@ def _family(V, H, M, vm, width, rho_c, p):
 
 
 def _unit(vector):
-    """vector / |vector| with |v| = sqrt(v . v) (analytic, for the complex step)."""
+    """vector / norm(vector), norm(v) = sqrt(v . v) (analytic, for the complex step)."""
     return vector / np.sum(vector * vector) ** 0.5
 
 
@@ -201,7 +201,7 @@ def _perzyna_length(width, radius, p):
 
 
 def plastic_speed(F, width, radius, p):
-    """Magnitude of the plastic rate |q^_vp'| = L gamma_v Phi(F) [m/s] (spec §2.8), zero for
+    """Magnitude of the plastic rate norm(q^_vp') = L gamma_v Phi(F) [m/s] (spec §2.8), zero for
     F <= 0. Nucleus G1: gamma_v Phi = c_v F + gamma_v (exp(Delta1 <F - Delta2>) - 1), the
     exponent capped at EXP_CAP (spec §4); G2: gamma_v Phi = gamma_v F^Delta2."""
     if F <= 0.0:
@@ -214,7 +214,7 @@ def plastic_speed(F, width, radius, p):
 
 
 def plastic_speed_slope(F, width, radius, p):
-    """d|q^_vp'|/dF [m/s] of :func:`plastic_speed`; at F <= 0 the slope from the right
+    """d norm(q^_vp')/dF [m/s] of :func:`plastic_speed`; at F <= 0 the slope from the right
     (L c_v for G1, 0 for G2), where Newton's clamped iterates sit, and the slope of the
     linear branch where the exponent is 0 or capped."""
     L = _perzyna_length(width, radius, p)
@@ -326,7 +326,7 @@ def newton_residual(z, inc, scale):
     """The backward-Euler Perzyna residual in z = (Q^, F) (spec §4 step 4), with the
     overstress F(Q) and direction n(Q) of the loading surface through Q:
 
-        R = ( (Q^ - Q^_tr + k g(F) n(Q)) / |Q^_tr| ,  F(Q) - F )
+        R = ( (Q^ - Q^_tr + k g(F) n(Q)) / norm(Q^_tr) ,  F(Q) - F )
 
     Returns (R, n(Q), (F(Q), dF/dQ, dn/dQ, exact) for the Jacobian)."""
     Q = inc.unscaled(z[:3])
@@ -342,10 +342,10 @@ def newton_jacobian(z, R, n, slopes, inc, scale):
     """dR/dz. Where the family is smooth, from the slopes of F(Q) and n(Q) (in q^ space
     dn/dQ^ = dn/dQ diag(1, 1, B)) and of the rate g:
 
-        dR_Q/dQ^ = (I + k g dn/dQ^) / |Q^_tr|,  dR_Q/dF = k g'(F) n / |Q^_tr|,
+        dR_Q/dQ^ = (I + k g dn/dQ^) / norm(Q^_tr),  dR_Q/dF = k g'(F) n / norm(Q^_tr),
         dR_F/dQ^ = dF/dQ^,                      dR_F/dF = -1;
 
-    elsewhere by forward differences of step 1e-7 |Q^_tr| in Q^ and 1e-7 (1 + F) in F (the
+    elsewhere by forward differences of step 1e-7 norm(Q^_tr) in Q^ and 1e-7 (1 + F) in F (the
     kernels' steps: they decide Newton's path from a trial outside the cone)."""
     dF, dn, exact = slopes
     F = z[3]
@@ -375,9 +375,9 @@ def newton_jacobian(z, R, n, slopes, inc, scale):
 def newton_return(Q, F, inc):
     """Backward Euler with an implicit direction (spec §4 step 4): Newton on z = (Q^, F)
     from (Q, F), with the kernels' stopping and safeguards, which decide when an increment
-    is split: |R| <= ``newton_tolerance`` within MAX_NEWTON iterations, each step
-    halved (at most 30 times) until |R| falls by at least 1e-4 of the step's fraction,
-    F >= 0. Once converged, polished: further steps while they reduce |R| (to rounding).
+    is split: norm(R) <= ``newton_tolerance`` within MAX_NEWTON iterations, each step
+    halved (at most 30 times) until norm(R) falls by at least 1e-4 of the step's fraction,
+    F >= 0. Once converged, polished: further steps while they reduce norm(R) (to rounding).
     Returns (Q, F, n(Q), ok)."""
     tol = inc.p[P_TOL]
     scale = np.linalg.norm(inc.scaled(inc.trial))
@@ -433,7 +433,10 @@ def perzyna_return(trial, inc, state, sliding, frozen):
     1. the direction is fixed (sliding, or a load on the penetration axis from a load on
        it): the frozen-direction return along the trial's direction is exact;
     2. option direction = "explicit", while the soil flows: the frozen-direction return
-       along the direction of the last state;
+       along the direction of the last state. Along such a direction the scalar equation
+       often has several roots within 1 % of F; the reference takes the first, the
+       kernels the one their iteration reaches from the last F, so the backends differ
+       under this option;
     3. while the soil flows (V_0 > 0 and F_0 > 0): Newton from the last state moved by the
        last Newton solution's change (a linear predictor), then from the last state;
     4. otherwise: Newton from the frozen-direction estimate along the trial's direction,
@@ -512,7 +515,7 @@ class SoilState:
 def hardened_capacity(state, a, u_v, width, r0, p):
     """(V_M, rho_c) of the increment (spec §2.7). Exponential: rho_c = 1 - exp(-R0 lambda /
     V_M), not below rho_c_min, with R0 = K_N of loading, V_M at D = u_v. Ploughing:
-    rho_c = 1 and V_M at D = u_v + alpha_vt |s^vp| + alpha_vr B |theta^vp|."""
+    rho_c = 1 and V_M at D = u_v + alpha_vt abs(s^vp) + alpha_vr B abs(theta^vp)."""
     if p[P_HARDEN] == 0.0:
         vm = capacity(a, u_v, p)
         return vm, max(-math.expm1(-r0 * state.hardening / vm), p[P_RHOC_MIN])
@@ -530,15 +533,15 @@ def update_once(state, dq, dt, springs, dashpots, r0, u_v, a, width, radius, fro
        V_tr <= 0: the block leaves the soil (spec §2.12), the forces vanish, and it has
        separated if it was rising (du_v < 0).
     4. Plastic update (:func:`perzyna_return`) if the trial overstresses the soil. The
-       block slides (spec §2.9) when the option slide_test = "trial" finds |H_tr| >= mu V_tr,
+       block slides (spec §2.9) when the option slide_test = "trial" finds abs(H_tr) >= mu V_tr,
        or, as a last resort (``may_slide``), when no admissible state is found: then
        H = sign(H_tr) mu V_tr, the penetration mechanism alone flows (option sliding =
        "tangential"; none for "strict") and H's excess goes into Mohr-Coulomb slip.
-    5. Plastic increment dq^_vp = g(F) dt n, then the toppling cap |M| <= psi B V (the
+    5. Plastic increment dq^_vp = g(F) dt n, then the toppling cap abs(M) <= psi B V (the
        excess rotation into slip), elastic increment dq_e = dq - dq_vp - dq_s.
     6. Springs Q_s += K dq_e, force Q = Q_s + C r/dt (r = dq_e in series, dq in parallel),
-       the ledger by trapezoids, and the hardening lambda += du_vp + alpha_vt |ds_vp|
-       + alpha_vr B |dtheta_vp| (not below 0)."""
+       the ledger by trapezoids, and the hardening lambda += du_vp + alpha_vt abs(ds_vp)
+       + alpha_vr B abs(dtheta_vp) (not below 0)."""
     dq = np.asarray(dq, float)
     K, C = np.asarray(springs), np.asarray(dashpots)
     parallel = p[P_DASHPOT] == 1.0

@@ -110,7 +110,11 @@ def integrate(p, blk, lau, ctl, hist, summ):
     velocities reported as 0) or the time limit. Each step:
 
     1. the stiffness and dashpots at the footprint and force of the step's start, and the
-       time step from them;
+       time step from them. The kernels take p' from the total force V, dashpot included;
+       spec §4 step 2 takes it from the springs' V_s. The reference follows the kernels.
+       Near separation, where the dashpot's share of V is large, that lag makes the
+       update unstable for a few steps (perturbations grow 3-5 times a step, alternating
+       in sign; with V_s they do not);
     2. velocity Verlet: half a kick, the drift, the soil's update for the increment
        (du_v, ds, dtheta) = (h_n(phi_b0 + theta) - z_n - u_v, dt w_t - d dtheta, dt omega),
        half a kick with the new Q;
