@@ -25,16 +25,16 @@ def inclined(model):
     return [model.solve(Launch(height=4.9, theta0=math.radians(t))).summary for t in THETAS]
 
 
-#: The backends' agreement (dt = 1e-4 s): the kernels stop the implicit update at the
+#: The backends' agreement (the default step): the kernels stop the implicit update at the
 #: newton_tolerance 1e-9 of the scaled residual, the reference solves it to rounding. That
 #: iteration error, carried over the steps, is the difference; measured (history: the largest
-#: |numba - numpy| over the column's largest |value|; summary: relative): theta0 = 0: 2.0e-7
-#: (az, in the last steps before separation, where the kernels' lagged stiffness amplifies
-#: it 3-5 times a step) and 1.4e-8 (e_z); 20 deg: 8.1e-8 and 7.7e-10; 40 deg: 1.3e-9 and
-#: 6.8e-12; 60 deg: 2.0e-8 and 5.1e-10; 30 deg with 10 rad/s of spin: 1.2e-7 and 3.8e-10.
-#: With newton_tolerance = 1e-12 the inclined cases agree to 2e-11.
-HISTORY_AGREEMENT = 1e-6
-SUMMARY_AGREEMENT = 1e-7
+#: |numba - numpy| over the column's largest |value|; summary: relative) after the p' fix of
+#: 2026-12-24: theta0 = 0: 9.4e-10 and 8.3e-10; 20 deg: 3.0e-8 and 1.6e-9; 40 deg: 8.4e-9
+#: and 1.7e-9; 60 deg: 7.0e-9 and 3.5e-10; 30 deg with 10 rad/s of spin: 4.0e-8 and 8.7e-10
+#: (at dt = 1e-4 s the same or less). With newton_tolerance = 1e-12 the inclined cases agree
+#: to 2e-11.
+HISTORY_AGREEMENT = 2e-7
+SUMMARY_AGREEMENT = 1e-8
 
 
 @pytest.mark.parametrize("theta, spin", [(0.0, 0.0), (20.0, 0.0), (40.0, 0.0), (60.0, 0.0),
@@ -47,8 +47,8 @@ def test_the_backends_agree_on_histories_and_summaries(theta, spin):
     from rockimpact.macro.bimpam import COLUMNS
 
     launch = Launch(height=4.9, theta0=math.radians(theta), spin=spin)
-    fast = BIMPAM(dt=1e-4).solve(launch)
-    plain = BIMPAM(dt=1e-4, backend="numpy").solve(launch)
+    fast = BIMPAM().solve(launch)
+    plain = BIMPAM(backend="numpy").solve(launch)
     assert plain.summary.ended == fast.summary.ended == "separation"
     assert len(plain.table["t"]) == len(fast.table["t"])
     for col in COLUMNS:
@@ -64,6 +64,18 @@ def test_the_backends_agree_on_histories_and_summaries(theta, spin):
             assert b[key] == value, key
     for key, value in fast.ledger.items():
         assert plain.ledger[key] == pytest.approx(value, rel=SUMMARY_AGREEMENT), key
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_vertical_impact_is_well_conditioned_to_its_separation(backend):
+    """A change of 2e-12 in H moves the restitution by rounding only, and the run ends at the
+    same step: p' comes from the springs' V_s (spec §4 step 2). Taken from the total V, the
+    dashpot's lag near separation grew perturbations 3-5 times a step; this change moved e_z
+    by 3e-4 and the end by a step."""
+    model = BIMPAM(backend=backend)
+    a, b = (model.solve(Launch(height=4.9 * (1 + d))) for d in (0.0, 2e-12))
+    assert len(a.table["t"]) == len(b.table["t"])
+    assert abs(b.summary.e_z - a.summary.e_z) < 1e-9 * a.summary.e_z
 
 
 def test_the_reference_is_not_the_kernels_with_their_decorators_off():

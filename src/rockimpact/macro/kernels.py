@@ -39,9 +39,9 @@ parallel_kernel = _digest_kernel(parallel=True, options={"cache": True})
 prange = numba.prange
 
 from .constitutive import (  # noqa: E402 (the layout of the vectors: plain integers)
-    C_EEL, C_F, C_FROZEN, C_H, C_HN, C_LAM, C_M, C_MN, C_SLIDES, C_SLIDING, C_V, C_WRAD,
-    C_WSLIP, C_WVP, C_XI, HISTORY_FULL, N_C, NEWTON_FAILED, NON_FINITE, OK, P_DT_SAFETY, P_G,
-    P_LEVER, P_REST_SPEED, P_REST_TIME, P_UNLOAD,
+    C_EEL, C_F, C_FROZEN, C_H, C_HN, C_LAM, C_M, C_MN, C_SLIDES, C_SLIDING, C_V, C_VS,
+    C_WRAD, C_WSLIP, C_WVP, C_XI, HISTORY_FULL, N_C, NEWTON_FAILED, NON_FINITE, OK,
+    P_DT_SAFETY, P_G, P_LEVER, P_REST_SPEED, P_REST_TIME, P_UNLOAD,
 )
 
 constitutive_update = _constitutive.constitutive_update
@@ -172,7 +172,9 @@ def integrate(p, blk, lau, ctl, hist, summ):
     status = OK
     resting = 0.0
     while t < t_max:
-        stiff = stiffness(footprint(u_v, r_k, p), u_v, c[C_V], p)
+        # p' from the springs' V_s (spec §4 step 2): the total V lags through the dashpot
+        # and made the last steps before separation unstable
+        stiff = stiffness(footprint(u_v, r_k, p), u_v, c[C_VS], p)
         dt = time_step(dt_max, stiff, mass, inertia, d, p)
         w_n += 0.5 * dt * an
         w_t += 0.5 * dt * at

@@ -109,12 +109,11 @@ def integrate(p, blk, lau, ctl, hist, summ):
     V <= 0 while rising), rest (slower than rest_speed with V > 0 for rest_time; its final
     velocities reported as 0) or the time limit. Each step:
 
-    1. the stiffness and dashpots at the footprint and force of the step's start, and the
-       time step from them. The kernels take p' from the total force V, dashpot included;
-       spec §4 step 2 takes it from the springs' V_s. The reference follows the kernels.
-       Near separation, where the dashpot's share of V is large, that lag makes the
-       update unstable for a few steps (perturbations grow 3-5 times a step, alternating
-       in sign; with V_s they do not);
+    1. the stiffness and dashpots at the footprint and the springs' force V_s of the
+       step's start (spec §4 step 2), and the time step from them. (The total force V,
+       dashpot included, lags near separation, where the dashpot's share of V is large:
+       taken from it, the last steps grew perturbations 3-5 times a step, alternating in
+       sign.);
     2. velocity Verlet: half a kick, the drift, the soil's update for the increment
        (du_v, ds, dtheta) = (h_n(phi_b0 + theta) - z_n - u_v, dt w_t - d dtheta, dt omega),
        half a kick with the new Q;
@@ -145,7 +144,7 @@ def integrate(p, blk, lau, ctl, hist, summ):
     mgc, mgs = mass * g * math.cos(slope), mass * g * math.sin(slope)
 
     while t < t_max:
-        stiff = stiffness(footprint(u_v, r_k, p), u_v, soil.force[0], p)
+        stiff = stiffness(footprint(u_v, r_k, p), u_v, soil.spring_force[0], p)
         dt = time_step(dt_max, stiff, mass, inertia, d, p)
         w = w + 0.5 * dt * acc
         x = x + dt * w
