@@ -1,10 +1,14 @@
-"""Run time against error of the coupled impact, one factor at a time, at demo scale, and the
-paper-scale reference (the accuracy map of issue 16, in part).
+"""Run time against error of the coupled impact, one factor at a time, at demo scale and at the
+paper's, the paper-scale reference, and the quality presets' measured error and cost (the
+accuracy map of issue 16).
 
     python benchmarks/accuracy.py --json [--out DIR] [--report] [--figure PATH]
+    python benchmarks/accuracy.py --paper-map --json [--out DIR] [--report] [--figure PATH]
 
-Runs the campaign ``benchmarks/accuracy_demo.toml`` into DIR (rockimpact.campaign: the runs
-already on disk are kept), or with ``--report`` only reads them, and reports each point:
+Runs the campaign ``benchmarks/accuracy_demo.toml`` (or, with ``--paper-map``,
+``benchmarks/accuracy_paper_map.toml``: the paper's settings that keep its stratum, over
+three of its packings) into DIR (rockimpact.campaign: the runs already on disk are kept), or
+with ``--report`` only reads them, and reports each point:
 
 - every output's mean and 95 % interval over its packings;
 - its error against the reference point (the demo's defaults): the mean of the relative
@@ -15,11 +19,12 @@ already on disk are kept), or with ``--report`` only reads them, and reports eac
   and shared), and its particle-steps;
 - BIMPAM's prediction against the reference's mean.
 
-The time step's errors are also given against the finest step (safety 0.05), with their
-observed order p from successive halvings, e(2h) / e(h) = 2^p. The figure: the larger of
+The time step's and the element size's errors are also given against their finest value,
+with their observed order p from successive halvings, e(2h) / e(h) = 2^p. The figure: the larger of
 the |errors| of a_z,peak and u_z,max against the run time, a marker per point.
 
-Prints one JSON object: {"reference", "points": [...], "bimpam", "time_step_order"}.
+Prints one JSON object: {"reference", "points": [...], "bimpam", "time_step_order",
+"element_size_order"}.
 
     python benchmarks/accuracy.py --paper --json [--out DIR]
 
@@ -29,9 +34,11 @@ over its packings, every output's mean and 95 % interval and the energy split ov
 impact (the change of each store of the coupled ledger from the launch to the end, over the
 block's kinetic energy at impact, from the first sample of the impact's ledger, at most
 ``sample_every`` steps after the launch; the far field's static loads' work enters the
-total with a minus sign), BIMPAM beside, and the demo scale against it (each scale's own
-packings: the relative difference of the means, demo / paper - 1, with Welch's 95 %
-interval).
+total with a minus sign), BIMPAM beside, and every other point against it (the demo scale,
+the 3 m cube, at their steps; each with its own packings: the relative difference of the
+means, point / paper - 1, with Welch's 95 % interval, one packing's relative scatter, and
+the cost over the paper's), and under "presets" the numbers that
+``rockimpact.scenes.impact.quality`` states for each preset.
 """
 
 from __future__ import annotations
@@ -44,26 +51,28 @@ from pathlib import Path
 
 SPEC = Path(__file__).with_name("accuracy_demo.toml")
 PAPER_SPEC = Path(__file__).with_name("accuracy_paper.toml")
+PAPER_MAP_SPEC = Path(__file__).with_name("accuracy_paper_map.toml")
 OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z")
-#: The reference point: the demo scene's defaults
+#: The reference point of the demo map: the demo scene's defaults
 REFERENCE = {"safety": 0.25, "farfield": "fe", "subcycle": 1, "element_size": 0.5, "d50": 0.09}
-#: The finest time step, against which the others' errors are also given [-]
-FINEST_SAFETY = 0.05
+#: The reference point of the paper-scale map: the paper's settings
+PAPER_MAP_REFERENCE = {"safety": 0.25, "farfield": "fe", "subcycle": 1, "element_size": 0.5,
+                       "thickness": 6.0}
 
 
-def _label(point: dict) -> str:
-    changed = {k: v for k, v in point.items() if REFERENCE.get(k) != v}
+def _label(point: dict, reference: dict) -> str:
+    changed = {k: v for k, v in point.items() if reference.get(k) != v}
     return ", ".join(f"{k} = {v}" for k, v in changed.items()) or "reference"
 
 
-def _points(rows) -> dict:
+def _points(rows, reference: dict) -> dict:
     """{label: (point, {seed: row})} of the DEM-FE runs."""
     out = {}
     for row in rows:
         if row["model"] != "dem-fe":
             continue
-        point = {k: row[k] for k in REFERENCE}
-        entry = out.setdefault(_label(point), (point, {}))
+        point = {k: row[k] for k in reference}
+        entry = out.setdefault(_label(point, reference), (point, {}))
         entry[1][row["seed"]] = row
     return out
 
@@ -84,7 +93,8 @@ def _cost(runs: dict) -> dict:
     psteps = [r["n_grains"] * (r["steps"] + r["stages.equilibrium_steps"])
               for r in runs.values()]
     return {"seconds_per_run": sum(seconds) / len(seconds),
-            "particle_steps_per_run": sum(psteps) / len(psteps)}
+            "particle_steps_per_run": sum(psteps) / len(psteps),
+            "grains": sum(r["n_grains"] for r in runs.values()) / len(runs)}
 
 
 def point_report(label, point, runs, reference_runs) -> dict:
@@ -101,18 +111,21 @@ def point_report(label, point, runs, reference_runs) -> dict:
     return row
 
 
-def time_step_order(points: dict) -> dict:
-    """Errors of each safety against the finest, and the observed order between halvings."""
-    steps = sorted((p["safety"], runs) for p, runs in points.values()
-                   if all(p[k] == REFERENCE[k] for k in REFERENCE if k != "safety"))
-    finest = dict(steps)[FINEST_SAFETY]
-    out = {}
+def observed_order(points: dict, reference: dict, key: str) -> dict | None:
+    """Errors of each value of ``key`` (the step's safety, the element size) against its
+    finest (smallest) value, the other keys at the reference's, and the observed order
+    between halvings, e(2h) / e(h) = 2^p (None with fewer than three values)."""
+    levels = sorted((p[key], runs) for p, runs in points.values()
+                    if all(p[k] == reference[k] for k in reference if k != key))
+    if len(levels) < 3:
+        return None
+    finest_value, finest = levels[0]
+    out = {"finest": finest_value}
     for output in OUTPUTS:
         errors = {}
-        for safety, runs in steps:
-            if safety != FINEST_SAFETY:
-                e = _relative_errors(runs, finest, output)
-                errors[safety] = sum(abs(x) for x in e) / len(e)  # mean |error| per packing
+        for value, runs in levels[1:]:
+            e = _relative_errors(runs, finest, output)
+            errors[value] = sum(abs(x) for x in e) / len(e)  # mean |error| per packing
         pairs = [(h, 2 * h) for h in errors if 2 * h in errors]
         out[output] = {"mean_abs_error": errors,
                        "order": {f"{h:g}->{2 * h:g}": math.log2(errors[2 * h] / errors[h])
@@ -120,13 +133,15 @@ def time_step_order(points: dict) -> dict:
     return out
 
 
-def bimpam_against(rows, reference: dict) -> dict:
-    bimpam = next(r for r in rows if r["model"] == "bimpam")
+def bimpam_against(rows, reference: dict) -> dict | None:
+    bimpam = next((r for r in rows if r["model"] == "bimpam"), None)
+    if bimpam is None:
+        return None
     return {o: {"value": bimpam[o], "error": bimpam[o] / reference[o]["mean"] - 1.0}
             for o in OUTPUTS if _finite(bimpam.get(o))}
 
 
-def pareto_figure(report: dict, path: Path) -> None:
+def pareto_figure(report: dict, path: Path, scale: str = "demo") -> None:
     """|error| of a_z,peak and u_z,max (with their 95 % intervals) against the run time; the
     dashed lines are the reference's packing scatter (its 95 % interval of the mean)."""
     import matplotlib
@@ -149,9 +164,11 @@ def pareto_figure(report: dict, path: Path) -> None:
         ax.axhline(100 * ref[output]["ci95"] / ref[output]["mean"], color=colour, ls="--",
                    lw=0.8)
     ax.set_xscale("log")
-    ax.set_xlabel("stage iii + impact per run [s] (demo scale, 2 workers on 2 cores)")
+    n = report["reference"]["n"]
+    ax.set_xlabel(f"stage iii + impact per run [s] ({scale} scale, 2 workers on 2 cores)")
     ax.set_ylabel("|error| against the reference [%]")
-    ax.set_title("Demo scale, 5 packings (dashed: the reference's packing scatter)")
+    ax.set_title(f"{scale.capitalize()} scale, {n} packings (dashed: the reference's packing "
+                 "scatter)")
     ax.legend(loc="upper right")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -195,43 +212,114 @@ def welch(a: list, b: list) -> tuple[float | None, float | None]:
     return ratio - 1.0, float(stats.t.ppf(0.975, dof)) * se
 
 
-def paper_report(rows: list, folder: Path) -> dict:
-    """The paper-scale reference at each height, and the demo scale against it."""
+#: The paper-scale reference point: the paper's settings (its other keys as the base's)
+PAPER_REFERENCE = {"scale": "paper", "dem_width": 4.0, "dem_depth": 4.0, "safety": 0.25}
+
+
+def _paper_label(point: dict) -> str:
+    changed = {k: v for k, v in point.items()
+               if k in PAPER_REFERENCE and PAPER_REFERENCE[k] != v}
+    if changed.get("scale") == "demo":  # the demo's own box: name the scale only
+        changed = {k: v for k, v in changed.items() if k not in ("dem_width", "dem_depth")}
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                     for k, v in changed.items()) or "paper"
+
+
+def _reference_stats(runs: list, folder: Path) -> dict:
     from rockimpact.campaign import interval
 
-    out = {"paper_reference": {}, "demo_against_paper": {}, "bimpam": {}}
-    for height in sorted({r["height"] for r in rows if r["model"] == "dem-fe"}):
-        by_scale = {scale: [r for r in rows if r["model"] == "dem-fe" and r["height"] == height
-                            and r.get("scale") == scale] for scale in ("paper", "demo")}
-        paper, demo = by_scale["paper"], by_scale["demo"]
+    ref = {"n": len(runs), "seeds": sorted(r["seed"] for r in runs), **_cost_of(runs)}
+    for o in OUTPUTS:
+        n, mean, std, ci = interval([r.get(o) for r in runs])
+        ref[o] = {"mean": mean, "std": std, "ci95": ci}
+    splits = [energy_split(folder / "runs" / f"{r['key']}.h5", r["e_kin_in"]) for r in runs]
+    ref["energy_split"] = {}
+    for k in splits[0]:
+        _, mean, _, ci = interval([s[k] for s in splits])
+        ref["energy_split"][k] = {"mean": mean, "ci95": ci}
+    return ref
+
+
+def _cost_of(runs: list) -> dict:
+    return _cost({k: r for k, r in enumerate(runs)})
+
+
+def _against(runs: list, paper: list) -> dict:
+    """One point against the paper reference at one height: Welch's relative difference of
+    each output's mean, one packing's relative scatter, and the cost over the paper's."""
+    from rockimpact.campaign import interval
+
+    cost, paper_cost = _cost_of(runs), _cost_of(paper)
+    out = {"n": len(runs), **cost,
+           "cost_ratio": cost["particle_steps_per_run"] / paper_cost["particle_steps_per_run"],
+           "seconds_ratio": cost["seconds_per_run"] / paper_cost["seconds_per_run"]}
+    for o in OUTPUTS:
+        n, mean, std, _ = interval([r.get(o) for r in runs])
+        difference, ci = welch([r.get(o) for r in runs], [r.get(o) for r in paper])
+        out[o] = {"mean": mean, "relative_difference": difference, "ci95": ci,
+                  "scatter": std / mean if mean else None}
+    return out
+
+
+def paper_report(rows: list, folder: Path) -> dict:
+    """The paper-scale reference at each height, every other point against it (each with its
+    own packings: Welch), and the quality presets' measured error and cost."""
+    out = {"paper_reference": {}, "against_paper": {}, "bimpam": {}}
+    dem = [r for r in rows if r["model"] == "dem-fe"]
+    for height in sorted({r["height"] for r in dem}):
         key = f"{height:g}"
-        if paper:
-            ref = {"n": len(paper), "seeds": sorted(r["seed"] for r in paper),
-                   "seconds_per_run": sum(r["seconds"] + r["stages.equilibrium_seconds"]
-                                          for r in paper) / len(paper)}
-            for o in OUTPUTS:
-                n, mean, std, ci = interval([r.get(o) for r in paper])
-                ref[o] = {"mean": mean, "std": std, "ci95": ci}
-            splits = [energy_split(folder / "runs" / f"{r['key']}.h5", r["e_kin_in"])
-                      for r in paper]
-            ref["energy_split"] = {}
-            for k in splits[0]:
-                _, mean, _, ci = interval([s[k] for s in splits])
-                ref["energy_split"][k] = {"mean": mean, "ci95": ci}
-            out["paper_reference"][key] = ref
-        if paper and demo:
-            out["demo_against_paper"][key] = {
-                o: dict(zip(("relative_difference", "ci95"),
-                            welch([r.get(o) for r in demo], [r.get(o) for r in paper])))
-                for o in OUTPUTS}
-            out["demo_against_paper"][key]["n_demo"] = len(demo)
+        points = {}
+        for r in dem:
+            if r["height"] == height:
+                points.setdefault(_paper_label(r), []).append(r)
+        paper = points.pop("paper", [])
+        if not paper:
+            continue
+        out["paper_reference"][key] = _reference_stats(paper, folder)
+        out["paper_reference"][key]["scatter"] = {
+            o: out["paper_reference"][key][o]["std"] / out["paper_reference"][key][o]["mean"]
+            for o in OUTPUTS}
+        for label, runs in points.items():
+            out["against_paper"].setdefault(label, {})[key] = _against(runs, paper)
         bimpam = [r for r in rows if r["model"] == "bimpam" and r["height"] == height]
-        if bimpam and paper:
+        if bimpam:
             out["bimpam"][key] = {o: {"value": bimpam[0][o],
                                       "error": bimpam[0][o] / out["paper_reference"][key][o]["mean"]
                                       - 1.0}
                                   for o in OUTPUTS if _finite(bimpam[0].get(o))}
+    out["presets"] = presets_report(out)
     return out
+
+
+def presets_report(report: dict) -> dict:
+    """The measured numbers of each quality preset (rockimpact.scenes.impact.quality): its
+    point's bias and scatter of a_z,peak and u_z,max at each height, its cost over the
+    paper's (particle-steps, the heights' mean), its grains."""
+    from rockimpact.scenes.impact.quality import OUTPUTS as PRESET_OUTPUTS
+    from rockimpact.scenes.impact.quality import QUALITIES
+
+    out = {}
+    for name, preset in QUALITIES.items():
+        label = _paper_label({**PAPER_REFERENCE, "scale": preset.scale, **preset.settings})
+        paper = label == "paper"
+        heights = report["paper_reference"] if paper else report["against_paper"].get(label)
+        if not heights:
+            continue
+        entry = {"point": label, "bias": {}, "scatter": {},
+                 "cost": 1.0 if paper else _mean([v["cost_ratio"] for v in heights.values()]),
+                 "grains": _mean([v["grains"] for v in heights.values()])}
+        for o in PRESET_OUTPUTS:
+            entry["bias"][o] = {h: [0.0, 0.0] if paper else [v[o]["relative_difference"],
+                                                             v[o]["ci95"]]
+                                for h, v in heights.items()}
+            entry["scatter"][o] = {h: v["scatter"][o] if paper else v[o]["scatter"]
+                                   for h, v in heights.items()}
+        out[name] = entry
+    return out
+
+
+def _mean(values: list) -> float:
+    return sum(values) / len(values)
 
 
 def main(argv=None) -> int:
@@ -242,14 +330,22 @@ def main(argv=None) -> int:
                     "results/accuracy_paper with --paper)")
     ap.add_argument("--paper", action="store_true", help="the paper-scale reference and the "
                     "demo scale against it (benchmarks/accuracy_paper.toml)")
+    ap.add_argument("--paper-map", action="store_true", help="the map at the paper's scale: "
+                    "the settings that keep its stratum, one at a time, over three of its "
+                    "packings (benchmarks/accuracy_paper_map.toml)")
     ap.add_argument("--report", action="store_true", help="only read the runs on disk")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--figure", type=Path, default=None, help="write the Pareto figure here")
     args = ap.parse_args(argv)
     from rockimpact.campaign import Campaign, execute, gather
 
-    out = args.out or Path("results/accuracy_paper" if args.paper else "results/accuracy_demo")
-    campaign = Campaign.from_toml(PAPER_SPEC if args.paper else SPEC)
+    spec, reference_point, folder = (
+        (PAPER_MAP_SPEC, PAPER_MAP_REFERENCE, "accuracy_paper_map") if args.paper_map
+        else (SPEC, REFERENCE, "accuracy_demo"))
+    if args.paper:
+        spec, folder = PAPER_SPEC, "accuracy_paper"
+    out = args.out or Path("results") / folder
+    campaign = Campaign.from_toml(spec)
     if not args.report:
         execute(campaign, out, workers=args.workers, progress=False)
     gathered = gather(campaign, out)
@@ -258,15 +354,17 @@ def main(argv=None) -> int:
     if args.paper:
         print(json.dumps(paper_report(gathered.rows, out), indent=1))
         return 0
-    points = _points(gathered.rows)
+    points = _points(gathered.rows, reference_point)
     reference_runs = points["reference"][1]
     report = {"points": [point_report(label, point, runs, reference_runs)
                          for label, (point, runs) in points.items()]}
     reference = next(p for p in report["points"] if p["point"] == "reference")
     report.update({"reference": reference, "bimpam": bimpam_against(gathered.rows, reference),
-                   "time_step_order": time_step_order(points)})
+                   "time_step_order": observed_order(points, reference_point, "safety"),
+                   "element_size_order": observed_order(points, reference_point,
+                                                        "element_size")})
     if args.figure:
-        pareto_figure(report, args.figure)
+        pareto_figure(report, args.figure, "paper" if args.paper_map else "demo")
     if args.json:
         print(json.dumps(report, indent=1))
     else:

@@ -108,6 +108,7 @@ def test_a_checkpoint_of_the_step_that_ends_stage_iii_goes_on_to_the_same_tables
 
 @pytest.mark.parametrize("args, message", [
     (["--restart", "missing.h5", "--height", "2"], "--restart goes on .* give no --height"),
+    (["--restart", "missing.h5", "--quality", "draft"], "give no --quality"),
     (["--restart", "missing.h5"], "--restart missing.h5 is not a checkpoint"),
     (["--scale", "demo", "--checkpoint-every", "-1"],
      r"--checkpoint-every must be positive .* \[s\]"),

@@ -270,6 +270,7 @@ def test_impact_command_writes_results_figures_and_closes_its_ledger(small_impac
     keys = {"a_z_peak_g", "t_az_peak", "a_x_peak_g", "u_z_max", "e_z", "e_x", "contact_duration",
             "energy_error", "n_grains", "steps", "seconds", "bimpam", "stratum_p_wave_speed"}
     assert keys <= s.keys() and s["farfield"] == "fe"
+    assert s["quality"] == "custom" and s["quality_error"] is None  # no preset's settings
     assert s["a_z_peak_g"] > 5 and s["u_z_max"] > 0.005 and s["a_x_peak_g"] > 0
     assert abs(s["energy_error"]) < 0.02
     r = read_results(folder / "fe" / "impact.h5")

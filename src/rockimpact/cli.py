@@ -65,7 +65,7 @@ def _demo(args) -> int:
 #: The run facts the impact command prints beside the summary.
 IMPACT_REPORT = ("n_grains", "steps", "impact_time", "seconds", "farfield", "impedance_choice",
                  "stratum_p_wave_speed", "interrupted", "labiouse_me", "psteps_per_s",
-                 "rebuilds", "phase_seconds")
+                 "rebuilds", "phase_seconds", "quality")
 
 
 #: What an impact run writes into its folder.
@@ -136,8 +136,8 @@ def _impact_scene(args):
     if args.crushable:
         overrides.update(contact="hertz", crushable=1)
     if args.scene:
-        return im.ImpactScene.from_toml(args.scene, args.scale, **overrides)
-    return im.ImpactScene.from_dict({}, args.scale, **overrides)
+        return im.ImpactScene.from_toml(args.scene, args.scale, args.quality, **overrides)
+    return im.ImpactScene.from_dict({}, args.scale, args.quality, **overrides)
 
 
 def _restarted_scene(args):
@@ -150,6 +150,7 @@ def _restarted_scene(args):
     from .scenes import impact as im
 
     given = [flag for flag, value in (("a scene file", args.scene), ("--scale", args.scale),
+                                      ("--quality", args.quality),
                                       ("--height", args.height), ("--theta", args.theta),
                                       ("--farfield", args.farfield), ("--stratum", args.stratum),
                                       ("--paraview", args.paraview or None),
@@ -185,6 +186,7 @@ def _impact_outputs(args, out: Path, result) -> int:
     summary = {k: getattr(s, k) for k in ImpactSummary.SHOWN}
     summary.update({k: r[k] for k in IMPACT_REPORT})
     summary["farfield_p_wave_speed"] = r.get("farfield_p_wave_speed")
+    summary["quality_error"] = r.get("quality_error")
     if "breakage" in r:
         summary["breakage"] = r["breakage"]
     summary["bimpam"] = {k: getattr(b, k) for k in ImpactSummary.SHOWN}
@@ -203,6 +205,9 @@ def _impact_outputs(args, out: Path, result) -> int:
             dem, mac = getattr(s, k), getattr(b, k)
             cell = [f"{v:10.4g}" if isinstance(v, (int, float)) else f"{'-':>10}" for v in (dem, mac)]
             print(f"  {k:20}" + "".join(cell))
+        print(f"  {r['quality_error']}" if "quality_error" in r else
+              "  quality custom: not a preset's settings (--quality draft, standard or paper "
+              "states its measured error; docs page accuracy)")
         print(f"  results: {h5}")
     return 130 if result.interrupted else 0
 
@@ -563,6 +568,7 @@ def main(argv=None) -> int:
     law.add_argument("--out", required=True, help="CSV file")
     law.add_argument("--overwrite", action="store_true", help="replace an existing file")
     from .farfield.backends import far_field_backends, far_field_names
+    from .scenes.impact.quality import QUALITIES
 
     im = sub.add_parser("impact", help="the coupled DEM-far-field impact (the paper's "
                         "five stages) with BIMPAM beside it")
@@ -574,6 +580,11 @@ def main(argv=None) -> int:
                     help="DEM box and far field: the paper's (4 m, L = 6 m; the default), a "
                     "small demo, or the paper's Appendix B (crushable grains, b = 3 m, "
                     "E = 150 MPa); overrides the file's")
+    im.add_argument("--quality", choices=list(QUALITIES), default=None,
+                    help="a preset of the box, far field, grains and step, with its measured "
+                    "error against the paper's settings (docs: accuracy): draft (the demo box "
+                    "at safety 0.4), standard (a 3 m cube at safety 0.4) or paper (the "
+                    "paper's); instead of --scale; overrides the file's")
     im.add_argument("--crushable", action="store_true", help="crushable Hertz-Mindlin grains "
                     "(scene keys contact = 'hertz', crushable = 1; their parameters from the "
                     "scene file)")

@@ -6,6 +6,7 @@ may carry its unit)::
 
     scene = "reference.toml"      # a scene file, relative to this file (optional)
     scale = "demo"                # or the scale's values (optional; the file's, else paper)
+    quality = "draft"             # or a quality preset's (instead of a scale; optional)
     packings = 3                  # pluviation seeds seed, seed + 1, ... (or seeds = [1, 7])
     models = ["dem-fe", "bimpam"]
     checkpoint_every = "20 ms"    # a task that dies goes on from there (optional)
@@ -35,17 +36,18 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from ..errors import ParameterError
+from ..scenes.impact.quality import QUALITIES, quality_of
 from ..scenes.impact.scene import ImpactScene
 
 #: The models a campaign may run.
 MODELS = ("dem-fe", "bimpam")
 #: The campaign file's own keys.
-TOP_KEYS = ("scene", "scale", "packings", "seeds", "models", "checkpoint_every", "set",
+TOP_KEYS = ("scene", "scale", "quality", "packings", "seeds", "models", "checkpoint_every", "set",
             "sweep", "point")
 #: The scene keys BIMPAM reads (the launch and the block).
 BIMPAM_KEYS = ("height", "theta0", "block_radius", "block_mass")
-#: The keys a point may set: every scene key, and the scale.
-SCENE_KEYS = tuple(f.name for f in fields(ImpactScene)) + ("scale",)
+#: The keys a point may set: every scene key, the scale and the quality preset.
+SCENE_KEYS = tuple(f.name for f in fields(ImpactScene)) + ("scale", "quality")
 
 
 @dataclass(frozen=True)
@@ -129,8 +131,9 @@ class Campaign:
             scene_file = Path(base_dir) / data["scene"]
             base.update(read_toml(scene_file, "scene file"))
             _check_scene_keys(base, f"scene file {scene_file}: ")
-        if "scale" in data:
-            base["scale"] = data["scale"]
+        for key in ("scale", "quality"):
+            if key in data:
+                base[key] = data[key]
         base.update(_table(data, "set"))
         sweep = _table(data, "sweep")
         both = sorted(set(_table(data, "set")) & set(sweep))
@@ -181,7 +184,7 @@ class Campaign:
             for seed in seeds:
                 scene = self.scene(point, seed)
                 # every axis, from the scene where the point leaves it to the base
-                shown = file_values(scene, axes, self.base.get("scale", "paper"), point)
+                shown = file_values(scene, axes, scale_given(self.base) or "paper", point)
                 if "dem-fe" in self.models:
                     key = run_key("dem-fe", scene)
                     if key in where:
@@ -226,16 +229,28 @@ def run_key(model: str, scene: ImpactScene) -> str:
 def file_values(scene: ImpactScene, keys, scale: str = "paper",
                 point: dict | None = None) -> dict:
     """The values of ``keys`` in ``scene``, in scene-file units (theta0 in degrees, the rest
-    SI; the scale as ``point`` gives it, else ``scale``)."""
+    SI; the scale as ``point`` gives it, else ``scale``; the quality preset the scene is
+    of)."""
     out = {}
     for key in keys:
         if key == "scale":
-            out[key] = (point or {}).get("scale", scale)
+            out[key] = scale_given(point or {}) or scale
+        elif key == "quality":
+            out[key] = quality_of(scene)
         elif key == "theta0":
             out[key] = float(f"{math.degrees(scene.theta0):.12g}")
         else:
             out[key] = getattr(scene, key)
     return out
+
+
+def scale_given(values: dict) -> str | None:
+    """The scale that scene keys ``values`` give: their ``scale``, or their quality preset's;
+    None if neither."""
+    if "scale" in values:
+        return values["scale"]
+    preset = QUALITIES.get(values.get("quality"))
+    return preset.scale if preset is not None else None
 
 
 def _table(data: dict, name: str) -> dict:

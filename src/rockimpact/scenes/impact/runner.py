@@ -17,6 +17,7 @@ from ...measure.recorders import (
 )
 from ...summary import ImpactSummary
 from ...triggers import At, Every, When
+from .quality import quality_report
 from .scene import ImpactScene
 from .stages import Prepared, breakage_of, prepare
 
@@ -250,7 +251,7 @@ REPORT_UNITS = {
     "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
     "psteps_per_s": "1/s", "rebuilds": "-", "phase_seconds.*": "s", "restarted_at_step": "-",
     "breakage.d??_*": "m", "breakage.comminution_limit": "m", "breakage.mass_lost": "kg",
-    "breakage.*_energy": "J", "breakage.*": "-",
+    "breakage.*_energy": "J", "breakage.*": "-", "quality": "", "quality_error": "",
 }
 
 
@@ -280,7 +281,7 @@ def run_report(prepared: Prepared, peak_az: float, last_energy: dict) -> dict:
         "dt_critical_component": sim.dt_critical_component,
         "farfield": scene.farfield, "impedance_choice": scene.impedance,
         "stratum": prepared.stratum, "stages": prepared.stages,
-        **prepared.impedance,
+        **prepared.impedance, **quality_report(scene),
     }
     if prepared.staged:  # an elastic continuum of this material
         m = prepared.material

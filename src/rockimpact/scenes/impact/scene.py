@@ -205,28 +205,40 @@ class ImpactScene:
 
     # ------------------------------------------------------------ scene files
     @classmethod
-    def from_toml(cls, path, scale: str | None = None, **overrides) -> "ImpactScene":
+    def from_toml(cls, path, scale: str | None = None, quality: str | None = None,
+                  **overrides) -> "ImpactScene":
         """Read a scene file: keys as the attributes, ``theta0`` in degrees; an unknown key
-        is refused by name, before any work. ``scale`` and ``overrides`` (SI, radians) win
-        over the file."""
+        is refused by name, before any work. ``scale``, ``quality`` and ``overrides`` (SI,
+        radians) win over the file."""
         from ...io.toml import read_toml
 
-        return cls.from_dict(read_toml(path, "scene file"), scale, **overrides)
+        return cls.from_dict(read_toml(path, "scene file"), scale, quality, **overrides)
 
     @classmethod
-    def from_dict(cls, data: dict, scale: str | None = None, **overrides) -> "ImpactScene":
+    def from_dict(cls, data: dict, scale: str | None = None, quality: str | None = None,
+                  **overrides) -> "ImpactScene":
         """A scene from scene-file keys (``theta0`` in degrees) on top of the values of
-        ``scale`` (or the file's ``scale``; "paper" by default), then ``overrides``."""
-        known = {f.name for f in fields(cls)} | {"scale"}
+        ``scale`` (or the file's ``scale``; "paper" by default) or of the preset ``quality``
+        (or the file's; :mod:`~rockimpact.scenes.impact.quality`: a preset refuses a scale
+        or a key of its own given with another value), then ``overrides``."""
+        known = {f.name for f in fields(cls)} | {"scale", "quality"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ParameterError(f"unknown scene key(s) {unknown}; known: {sorted(known)}")
-        scale = scale or data.get("scale", "paper")
-        if scale not in SCALES:
+        scale = scale or data.get("scale")
+        if scale is not None and scale not in SCALES:
             raise ParameterError(f"scale must be one of {sorted(SCALES)}, got {scale!r}")
         data = {k: _with_unit(k, v) for k, v in data.items()}
-        values = dict(SCALES[scale])
-        values.update({k: v for k, v in data.items() if k != "scale"})
+        quality = quality or data.get("quality")
+        if quality is not None:
+            from .quality import quality_values
+
+            given = {k: v for k, v in {**data, **overrides}.items()
+                     if k not in ("scale", "quality")}
+            scale, values = quality_values(quality, scale, given)
+        else:
+            values = dict(SCALES[scale or "paper"])
+        values.update({k: v for k, v in data.items() if k not in ("scale", "quality")})
         values.update(overrides)
         if "theta0" in data and "theta0" not in overrides:
             degrees = _checked_kind("theta0", data["theta0"], float, "deg")

@@ -1,0 +1,176 @@
+"""Quality presets of the coupled impact (``--quality``, scene key ``quality``): the cheapest
+settings measured to stay within a stated error of the paper's, and the paper's own.
+
+A preset fixes the *resolution* of a scene (:data:`RESOLUTION_KEYS`: the DEM box, the far
+field's extent and elements, the time step, the grain size, the backend); the launch and
+the material stay the user's. Each preset carries what was measured for it on the paper's
+reference test (H = 4.9 and 20 m, theta0 = 0, Table 2-3's material, five packings of each
+preset's own strata; ``benchmarks/accuracy_paper.toml``, ``python benchmarks/accuracy.py
+--paper --json``, stored in ``docs/data/accuracy_paper.json``; docs page *accuracy*):
+
+- the bias of its ensemble mean against the paper preset's, with Welch's 95 % interval;
+- the scatter of one packing (the relative standard deviation over the packings), which
+  every single run carries on top, whatever its preset;
+- its cost: the particle-steps and the seconds of stage iii and the impact per run, over
+  the paper preset's, and the grains of its stratum.
+
+A scene is said to be of a preset when its resolution keys are the preset's
+(:func:`quality_of`), however they were given; otherwise it is "custom".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ...errors import ParameterError
+
+#: The keys a preset decides; a scene whose values of these are a preset's is of that preset.
+RESOLUTION_KEYS = ("dem_width", "dem_depth", "thickness", "element_size", "d50", "safety",
+                   "subcycle", "farfield", "equilibrium_time", "max_time")
+#: The outputs whose error a preset states.
+OUTPUTS = ("a_z_peak_g", "u_z_max")
+#: Where the presets' numbers were measured [m] (fall heights of the reference test).
+HEIGHTS = (4.9, 20.0)
+
+
+@dataclass(frozen=True)
+class Quality:
+    """A preset: a scale, the keys it sets on top of it, and what was measured for it.
+
+    Attributes
+    ----------
+    name : str
+    scale : str
+        The scale it starts from (:data:`~rockimpact.scenes.impact.scene.SCALES`).
+    settings : dict
+        Scene keys over the scale's (SI).
+    bias : dict
+        {output: {height: (relative difference of the ensemble mean from the paper
+        preset's, its 95 % half-width)}} [-]; zero for the paper preset.
+    scatter : dict
+        {output: {height: one packing's relative standard deviation}} [-].
+    cost : float
+        Particle-steps of a run (stage iii and the impact) over the paper preset's, at the
+        heights' mean [-].
+    grains : int
+        About how many grains its stratum holds [-].
+    what : str
+        Its settings, in words.
+    caveat : str
+        What it is known to get wrong, in words ("" for nothing known).
+    """
+
+    name: str
+    scale: str
+    settings: dict = field(default_factory=dict)
+    bias: dict = field(default_factory=dict)
+    scatter: dict = field(default_factory=dict)
+    cost: float = 1.0
+    grains: int = 0
+    what: str = ""
+    caveat: str = ""
+
+    def describe(self) -> str:
+        """One line: the preset's measured error and cost."""
+        def pair(table, output, signed):
+            cells = []
+            for height in HEIGHTS:
+                value = table[output][height]
+                cells.append(f"{100 * value[0]:+.0f} ± {100 * value[1]:.0f} %" if signed
+                             else f"{100 * value:.0f} %")
+            return " / ".join(cells)
+
+        heights = " / ".join(f"{h:g}" for h in HEIGHTS)
+        bias = ("" if self.name == "paper" else
+                f"bias of the mean against the paper's settings (95 %) a_z,peak "
+                f"{pair(self.bias, 'a_z_peak_g', True)}, u_z,max "
+                f"{pair(self.bias, 'u_z_max', True)}; ")
+        return (f"quality {self.name} ({self.what}) at H = {heights} m: {bias}one packing "
+                f"scatters a_z,peak by {pair(self.scatter, 'a_z_peak_g', False)} and u_z,max "
+                f"by {pair(self.scatter, 'u_z_max', False)}"
+                + (f"; {self.caveat}" if self.caveat else "")
+                + f"; {self.cost:.2g} x the paper's particle-steps, {self.grains:,} grains "
+                "(measured on the paper's reference test, theta0 = 0)")
+
+
+def _table(a49, a20, u49, u20) -> dict:
+    return {"a_z_peak_g": {4.9: a49, 20.0: a20}, "u_z_max": {4.9: u49, 20.0: u20}}
+
+
+#: The presets, measured on 2026-12-24 (benchmarks/accuracy_paper.toml: five packings of
+#: each preset's own strata at H = 4.9 and 20 m). Their numbers are those of
+#: docs/data/accuracy_paper.json (a test checks it). By the mean bias of a_z,peak and u_z,max
+#: alone the demo box would serve as standard too (3-4 %); it is draft because its
+#: rebound is 4-5 times the paper scale's (e_z), where the 3 m cube's is within its scatter.
+QUALITIES = {
+    "draft": Quality(
+        "draft", "demo", {"safety": 0.4},
+        bias=_table((-0.0295, 0.1509), (-0.0366, 0.0563), (-0.0405, 0.0687), (-0.0272, 0.0587)),
+        scatter=_table(0.1138, 0.0468, 0.0586, 0.0493), cost=0.0420, grains=12_800,
+        what="the demo's 2 m x 2 m x 1.5 m box in 1 m of far field, safety 0.4",
+        caveat="e_z 4-5 times the paper scale's (the small box's wave comes back)"),
+    "standard": Quality(
+        "standard", "paper", {"dem_width": 3.0, "dem_depth": 3.0, "safety": 0.4},
+        bias=_table((-0.0550, 0.1146), (-0.0750, 0.0728), (-0.0304, 0.1147), (0.0088, 0.0902)),
+        scatter=_table(0.0457, 0.0651, 0.0970, 0.0731), cost=0.2763, grains=58_900,
+        what="a 3 m cube of grains in the paper's 6 m of far field, safety 0.4"),
+    "paper": Quality(
+        "paper", "paper", {},
+        bias=_table((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
+        scatter=_table(0.0982, 0.0285, 0.0285, 0.0242), cost=1.0, grains=140_600,
+        what="the paper's 4 m cube in 6 m of far field, l = 0.5 m, safety 0.25"),
+}
+
+
+def quality_values(name: str, scale: str | None, given: dict) -> tuple[str, dict]:
+    """The scale and the keys of preset ``name``, checked against a ``scale`` given beside it
+    and the scene keys ``given`` (a file's and the overrides, SI): a preset's key given with
+    another value is refused, since its stated error holds only for its own settings."""
+    from .scene import SCALES, UNITS
+
+    if name not in QUALITIES:
+        raise ParameterError(f"quality must be one of {list(QUALITIES)}, got {name!r}")
+    preset = QUALITIES[name]
+    if scale is not None and scale != preset.scale:
+        raise ParameterError(f"quality {name!r} is the {preset.scale} scale's box with its own "
+                             f"settings; scale {scale!r} was given as well: give one of them")
+    values = {**SCALES[preset.scale], **preset.settings}
+    clashes = [k for k in values if k in given and not _same(given[k], values[k])]
+    if clashes:
+        sets = ", ".join(f"{k} = {values[k]!r} [{UNITS[k]}]" for k in clashes)
+        also = ", ".join(f"{k} = {given[k]!r} [{UNITS[k]}]" for k in clashes)
+        raise ParameterError(f"quality {name!r} sets {sets}, and {also} was given too: drop the "
+                             "key or the preset (a preset's stated error holds only for its "
+                             "own settings)")
+    return preset.scale, values
+
+
+def quality_of(scene) -> str:
+    """The preset whose resolution keys ``scene`` has, or "custom"."""
+    from .scene import SCALES, ImpactScene
+
+    defaults = ImpactScene.__dataclass_fields__
+    for name, preset in QUALITIES.items():
+        values = {k: defaults[k].default for k in RESOLUTION_KEYS}
+        values.update({k: v for k, v in {**SCALES[preset.scale], **preset.settings}.items()
+                       if k in RESOLUTION_KEYS})
+        if all(_same(getattr(scene, k), v) for k, v in values.items()):
+            return name
+    return "custom"
+
+
+def quality_report(scene) -> dict:
+    """What the impact's report says of its preset: its name ("custom" for none) and, for a
+    preset, its measured error and cost (:meth:`Quality.describe`)."""
+    name = quality_of(scene)
+    out = {"quality": name}
+    if name != "custom":
+        out["quality_error"] = QUALITIES[name].describe()
+    return out
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, str) or isinstance(b, str):
+        return a == b
+    return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=0.0)

@@ -1,0 +1,113 @@
+"""Quality presets (issue 16, item 5): each picks its documented settings, states the error
+and cost measured for it (the numbers of docs/data/accuracy_paper.json), and refuses a key
+or a scale that would leave its settings."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from rockimpact.errors import ParameterError
+from rockimpact.scenes.impact import SCALES, ImpactScene
+from rockimpact.scenes.impact.quality import (
+    HEIGHTS, OUTPUTS, QUALITIES, RESOLUTION_KEYS, quality_of, quality_report,
+)
+
+MEASURED = Path(__file__).parents[1] / "docs" / "data" / "accuracy_paper.json"
+#: What the docs (page accuracy, and the CLI's help) say each preset is.
+DOCUMENTED = {
+    "draft": {"dem_width": 2.0, "dem_depth": 1.5, "thickness": 1.0, "element_size": 0.5,
+              "safety": 0.4},
+    "standard": {"dem_width": 3.0, "dem_depth": 3.0, "thickness": 6.0, "element_size": 0.5,
+                 "safety": 0.4},
+    "paper": {"dem_width": 4.0, "dem_depth": 4.0, "thickness": 6.0, "element_size": 0.5,
+              "safety": 0.25},
+}
+
+
+@pytest.mark.parametrize("name", list(QUALITIES))
+def test_a_preset_picks_its_documented_settings_and_is_recognised(name):
+    scene = ImpactScene.from_dict({"height": "20 m"}, quality=name)
+    assert {k: getattr(scene, k) for k in DOCUMENTED[name]} == DOCUMENTED[name]
+    assert scene.d50 == 0.09 and scene.farfield == "fe" and scene.subcycle == 1
+    assert scene.height == 20.0  # the launch stays the user's
+    assert quality_of(scene) == name
+    # the same settings given key by key are the same preset
+    by_keys = ImpactScene(**{**SCALES[QUALITIES[name].scale], **QUALITIES[name].settings})
+    assert quality_of(by_keys) == name
+    report = quality_report(scene)
+    assert report["quality"] == name
+    assert report["quality_error"].startswith(f"quality {name} (")
+
+
+def test_a_scene_off_every_preset_is_custom_and_states_no_error():
+    for scene in (ImpactScene(**SCALES["demo"]), ImpactScene(safety=0.1),
+                  ImpactScene.from_dict({}, "demo", farfield="rigid")):
+        assert quality_of(scene) == "custom" and quality_report(scene) == {"quality": "custom"}
+    # physics the user chooses (the material, the launch) does not leave a preset
+    assert quality_of(ImpactScene.from_dict({"friction": 0.3, "theta0": 40}, quality="draft")) \
+        == "draft"
+
+
+def test_the_presets_state_the_numbers_measured_for_them():
+    """The error and cost each preset states are those of the stored campaign report
+    (python benchmarks/accuracy.py --paper --json > docs/data/accuracy_paper.json)."""
+    measured = json.loads(MEASURED.read_text())["presets"]
+    assert sorted(measured) == sorted(QUALITIES)
+    for name, preset in QUALITIES.items():
+        m = measured[name]
+        for output in OUTPUTS:
+            for height in HEIGHTS:
+                key = f"{height:g}"
+                assert preset.bias[output][height] == pytest.approx(m["bias"][output][key],
+                                                                    abs=5e-4)
+                assert preset.scatter[output][height] == pytest.approx(
+                    m["scatter"][output][key], abs=5e-4)
+        assert preset.cost == pytest.approx(m["cost"], rel=5e-3)
+        assert preset.grains == pytest.approx(m["grains"], rel=0.01)
+    # cheaper presets cost less, and none states an error it does not carry
+    costs = [QUALITIES[n].cost for n in ("draft", "standard", "paper")]
+    assert costs == sorted(costs) and costs[-1] == 1.0
+    assert all(v == (0.0, 0.0) for o in OUTPUTS for v in QUALITIES["paper"].bias[o].values())
+
+
+def test_a_preset_refuses_its_own_keys_given_otherwise_and_another_scale():
+    with pytest.raises(ParameterError, match=r"quality 'draft' sets safety = 0.4 \[-\], and "
+                                             r"safety = 0.1 \[-\] was given too"):
+        ImpactScene.from_dict({"quality": "draft", "safety": 0.1})
+    with pytest.raises(ParameterError, match="quality 'standard' sets dem_width = 3.0 "):
+        ImpactScene.from_dict({}, quality="standard", dem_width=4.0)
+    with pytest.raises(ParameterError, match="quality 'draft' is the demo scale's box .* scale "
+                                             "'paper' was given as well"):
+        ImpactScene.from_dict({"scale": "paper"}, quality="draft")
+    with pytest.raises(ParameterError, match=r"quality must be one of \['draft', 'standard', "
+                                             r"'paper'\], got 'best'"):
+        ImpactScene.from_dict({"quality": "best"})
+    # its own values, or its own scale, given beside it are accepted
+    scene = ImpactScene.from_dict({"scale": "demo", "safety": "0.4"}, quality="draft")
+    assert quality_of(scene) == "draft"
+
+
+def test_resolution_keys_are_scene_keys_and_every_preset_fits_the_far_field():
+    assert set(RESOLUTION_KEYS) <= set(ImpactScene.__dataclass_fields__)
+    for preset in QUALITIES.values():
+        assert set(preset.settings) <= set(RESOLUTION_KEYS)
+        for output in OUTPUTS:
+            assert set(preset.bias[output]) == set(HEIGHTS)
+            assert all(math.isfinite(v) and v >= 0 for v in preset.scatter[output].values())
+
+
+def test_a_campaign_sweeps_the_presets_and_shows_each_scale(tmp_path):
+    from rockimpact.campaign import Campaign
+
+    path = tmp_path / "presets.toml"
+    path.write_text('packings = 2\nmodels = ["dem-fe"]\n[sweep]\n'
+                    'quality = ["draft", "standard", "paper"]\nheight = [4.9, 20]\n')
+    runs = Campaign.from_toml(path).runs()
+    assert len(runs) == 12
+    for run in runs:
+        assert quality_of(run.scene) == run.point["quality"]
+    with pytest.raises(ParameterError, match="base scene.*quality 'draft'.*scale 'paper' was given"):
+        path.write_text('scale = "paper"\n[set]\nquality = "draft"\n')
+        Campaign.from_toml(path)
