@@ -48,6 +48,9 @@ def test_a_scene_off_every_preset_is_custom_and_states_no_error():
     # physics the user chooses (the material, the launch) does not leave a preset
     assert quality_of(ImpactScene.from_dict({"friction": 0.3, "theta0": 40}, quality="draft")) \
         == "draft"
+    # but grains of another law say that the stated error was not measured for them
+    hertz = quality_report(ImpactScene.from_dict({"contact": "hertz"}, quality="draft"))
+    assert hertz["quality"] == "draft" and "NOT measured for Hertz" in hertz["quality_error"]
 
 
 def test_the_presets_state_the_numbers_measured_for_them():

@@ -166,7 +166,9 @@ def quality_report(scene) -> dict:
     name = quality_of(scene)
     out = {"quality": name}
     if name != "custom":
-        out["quality_error"] = QUALITIES[name].describe()
+        out["quality_error"] = QUALITIES[name].describe() + (
+            "; NOT measured for Hertz-Mindlin or crushable grains, which this scene has"
+            if scene.contact != "linear" else "")
     return out
 
 
