@@ -26,7 +26,7 @@ the |errors| of a_z,peak and u_z,max against the run time, a marker per point.
 Prints one JSON object: {"reference", "points": [...], "bimpam", "time_step_order",
 "element_size_order"}.
 
-    python benchmarks/accuracy.py --paper --json [--out DIR]
+    python benchmarks/accuracy.py --paper --json [--out DIR] [--figure PATH]
 
 reads (or, without ``--report``, runs) ``benchmarks/accuracy_paper.toml`` into DIR
 (results/accuracy_paper): the paper-scale reference (issue 16, item 1) at H = 4.9 and 20 m
@@ -38,7 +38,8 @@ total with a minus sign), BIMPAM beside, and every other point against it (the d
 the 3 m cube, at their steps; each with its own packings: the relative difference of the
 means, point / paper - 1, with Welch's 95 % interval, one packing's relative scatter, and
 the cost over the paper's), and under "presets" the numbers that
-``rockimpact.scenes.impact.quality`` states for each preset.
+``rockimpact.scenes.impact.quality`` states for each preset. Its figure: each point's |bias|
+against its cost, the presets ringed.
 """
 
 from __future__ import annotations
@@ -170,6 +171,49 @@ def pareto_figure(report: dict, path: Path, scale: str = "demo") -> None:
     ax.set_title(f"{scale.capitalize()} scale, {n} packings (dashed: the reference's packing "
                  "scatter)")
     ax.legend(loc="upper right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+
+
+def presets_figure(report: dict, path: Path) -> None:
+    """The bias of a_z,peak and u_z,max against the paper scale (Welch's 95 % intervals) over
+    the particle-steps per run relative to the paper's, one marker per point and height;
+    the presets ringed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    presets = {entry["point"]: name for name, entry in report["presets"].items()}
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), sharey=True)
+    for ax, output, name in zip(axes, ("a_z_peak_g", "u_z_max"), ("a_z,peak", "u_z,max")):
+        for k, (label, heights) in enumerate(report["against_paper"].items()):
+            for height, marker in zip(("4.9", "20"), ("o", "s")):
+                v = heights.get(height)
+                if v is None:
+                    continue
+                x, e = v["cost_ratio"], v[output]
+                ax.errorbar(x, 100 * e["relative_difference"], yerr=100 * e["ci95"],
+                            fmt=marker, color=f"C{k}", capsize=2, ms=5,
+                            label=f"{label}, H = {height} m")
+                if label in presets:
+                    ax.plot(x, 100 * e["relative_difference"], marker, ms=13,
+                            mfc="none", mec="k")
+                    ax.annotate(presets[label], (x, 100 * e["relative_difference"]),
+                                xytext=(8, -3), textcoords="offset points", fontsize=8)
+        ax.plot(1.0, 0.0, "*", ms=12, color="k")
+        ax.annotate("paper", (1.0, 0.0), xytext=(-30, 5), textcoords="offset points",
+                    fontsize=8)
+        for level, style in ((5.0, ":"), (10.0, "--")):
+            for sign in (1, -1):
+                ax.axhline(sign * level, color="0.5", ls=style, lw=0.8)
+        ax.set_xscale("log")
+        ax.set_xlabel("particle-steps per run / the paper's")
+        ax.set_title(f"{name}: mean / paper - 1 (5 packings each, Welch 95 %)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("[%] (dotted ± 5 %, dashed ± 10 %)")
+    axes[1].legend(fontsize=6, loc="upper right")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
@@ -352,7 +396,10 @@ def main(argv=None) -> int:
     if gathered.missing:
         print(f"{len(gathered.missing)} runs missing in {out}", file=sys.stderr)
     if args.paper:
-        print(json.dumps(paper_report(gathered.rows, out), indent=1))
+        report = paper_report(gathered.rows, out)
+        if args.figure:
+            presets_figure(report, args.figure)
+        print(json.dumps(report, indent=1))
         return 0
     points = _points(gathered.rows, reference_point)
     reference_runs = points["reference"][1]
