@@ -20,8 +20,9 @@ with ``--report`` only reads them, and reports each point:
 - BIMPAM's prediction against the reference's mean.
 
 The time step's and the element size's errors are also given against their finest value,
-with their observed order p from successive halvings, e(2h) / e(h) = 2^p. The figure: the larger of
-the |errors| of a_z,peak and u_z,max against the run time, a marker per point.
+with the observed order p from three successive levels, |u(4h) - u(2h)| / |u(2h) - u(h)| =
+2^p. The figure: the larger of the |errors| of a_z,peak and u_z,max against the run time, a
+marker per point.
 
 Prints one JSON object: {"reference", "points": [...], "bimpam", "time_step_order",
 "element_size_order"}.
@@ -114,23 +115,32 @@ def point_report(label, point, runs, reference_runs) -> dict:
 
 def observed_order(points: dict, reference: dict, key: str) -> dict | None:
     """Errors of each value of ``key`` (the step's safety, the element size) against its
-    finest (smallest) value, the other keys at the reference's, and the observed order
-    between halvings, e(2h) / e(h) = 2^p (None with fewer than three values)."""
+    finest (smallest) value, the other keys at the reference's, and the observed order from
+    three successive levels h, 2h, 4h (the exact answer unknown): p = log2(mean |u(4h) -
+    u(2h)| / mean |u(2h) - u(h)|), the differences packing by packing, relative (None with
+    fewer than three values)."""
     levels = sorted((p[key], runs) for p, runs in points.values()
                     if all(p[k] == reference[k] for k in reference if k != key))
     if len(levels) < 3:
         return None
     finest_value, finest = levels[0]
+    runs_of = dict(levels)
     out = {"finest": finest_value}
     for output in OUTPUTS:
         errors = {}
         for value, runs in levels[1:]:
             e = _relative_errors(runs, finest, output)
             errors[value] = sum(abs(x) for x in e) / len(e)  # mean |error| per packing
-        pairs = [(h, 2 * h) for h in errors if 2 * h in errors]
-        out[output] = {"mean_abs_error": errors,
-                       "order": {f"{h:g}->{2 * h:g}": math.log2(errors[2 * h] / errors[h])
-                                 for h, _ in pairs if errors[h] > 0}}
+        orders = {}
+        for h in runs_of:
+            if 2 * h in runs_of and 4 * h in runs_of:
+                fine = _mean([abs(x) for x in _relative_errors(runs_of[2 * h], runs_of[h],
+                                                               output)])
+                coarse = _mean([abs(x) for x in _relative_errors(runs_of[4 * h],
+                                                                 runs_of[2 * h], output)])
+                if fine > 0 and coarse > 0:
+                    orders[f"{h:g}/{2 * h:g}/{4 * h:g}"] = math.log2(coarse / fine)
+        out[output] = {"mean_abs_error": errors, "order": orders}
     return out
 
 
@@ -210,7 +220,9 @@ def presets_figure(report: dict, path: Path) -> None:
                 ax.axhline(sign * level, color="0.5", ls=style, lw=0.8)
         ax.set_xscale("log")
         ax.set_xlabel("particle-steps per run / the paper's")
-        ax.set_title(f"{name}: mean / paper - 1 (5 packings each, Welch 95 %)")
+        n = min(h["n"] for heights in report["against_paper"].values()
+                for h in heights.values())
+        ax.set_title(f"{name}: mean / paper - 1 ({n}+ packings each, Welch 95 %)")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("[%] (dotted ± 5 %, dashed ± 10 %)")
     axes[1].legend(fontsize=6, loc="upper right")
@@ -261,8 +273,8 @@ PAPER_REFERENCE = {"scale": "paper", "dem_width": 4.0, "dem_depth": 4.0, "safety
 
 
 def _paper_label(point: dict) -> str:
-    changed = {k: v for k, v in point.items()
-               if k in PAPER_REFERENCE and PAPER_REFERENCE[k] != v}
+    changed = {k: point[k] for k in PAPER_REFERENCE  # in PAPER_REFERENCE's order
+               if k in point and PAPER_REFERENCE[k] != point[k]}
     if changed.get("scale") == "demo":  # the demo's own box: name the scale only
         changed = {k: v for k, v in changed.items() if k not in ("dem_width", "dem_depth")}
     return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
@@ -381,6 +393,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--figure", type=Path, default=None, help="write the Pareto figure here")
     args = ap.parse_args(argv)
+    if args.paper and args.paper_map:
+        ap.error("give --paper or --paper-map, not both")
     from rockimpact.campaign import Campaign, execute, gather
 
     spec, reference_point, folder = (

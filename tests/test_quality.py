@@ -58,8 +58,14 @@ def test_the_presets_state_the_numbers_measured_for_them():
     (python benchmarks/accuracy.py --paper --json > docs/data/accuracy_paper.json)."""
     measured = json.loads(MEASURED.read_text())["presets"]
     assert sorted(measured) == sorted(QUALITIES)
+    labels = {"draft": "scale = demo, safety = 0.4",  # the points they were measured on
+              "standard": "dem_width = 3, dem_depth = 3, safety = 0.4", "paper": "paper"}
     for name, preset in QUALITIES.items():
         m = measured[name]
+        assert m["point"] == labels[name]
+        scene = ImpactScene.from_dict({}, quality=name)
+        assert (scene.dem_width, scene.safety) == {"draft": (2.0, 0.4), "standard": (3.0, 0.4),
+                                                   "paper": (4.0, 0.25)}[name]
         for output in OUTPUTS:
             for height in HEIGHTS:
                 key = f"{height:g}"
@@ -83,16 +89,35 @@ def test_a_preset_refuses_its_own_keys_given_otherwise_and_another_scale():
         ImpactScene.from_dict({}, quality="standard", dem_width=4.0)
     with pytest.raises(ParameterError, match="quality 'draft' is the demo scale's box .* scale "
                                              "'paper' was given as well"):
-        ImpactScene.from_dict({"scale": "paper"}, quality="draft")
+        ImpactScene.from_dict({}, "paper", quality="draft")  # both from the caller
     with pytest.raises(ParameterError, match=r"quality must be one of \['draft', 'standard', "
                                              r"'paper'\], got 'best'"):
         ImpactScene.from_dict({"quality": "best"})
+    # every resolution key, also those a preset leaves at the scene's defaults
+    for data, key in (({"quality": "paper", "safety": 0.1}, "safety = 0.25"),
+                      ({"quality": "standard", "farfield": "rigid"}, "farfield = 'fe'"),
+                      ({"quality": "standard", "element_size": 1.0}, "element_size = 0.5"),
+                      ({"quality": "draft", "subcycle": 4}, "subcycle = 1")):
+        with pytest.raises(ParameterError, match=f"quality '{data['quality']}' sets {key} "):
+            ImpactScene.from_dict(data)
+    for bad in ({"quality": ["draft"]}, {"quality": "draft", "safety": [0.4]}):
+        with pytest.raises(ParameterError):
+            ImpactScene.from_dict(bad)
     # its own values, or its own scale, given beside it are accepted
     scene = ImpactScene.from_dict({"scale": "demo", "safety": "0.4"}, quality="draft")
     assert quality_of(scene) == "draft"
 
 
-def test_resolution_keys_are_scene_keys_and_every_preset_fits_the_far_field():
+def test_a_preset_or_a_scale_given_by_the_caller_replaces_the_files():
+    """As --scale replaces a file's scale, --quality replaces a file's scale and quality
+    (and --scale a file's quality); both in one file must agree."""
+    assert quality_of(ImpactScene.from_dict({"scale": "paper"}, quality="draft")) == "draft"
+    assert ImpactScene.from_dict({"quality": "standard"}, "demo").dem_width == 2.0
+    with pytest.raises(ParameterError, match="scale 'paper' was given as well"):
+        ImpactScene.from_dict({"scale": "paper", "quality": "draft"})
+
+
+def test_resolution_keys_are_scene_keys_and_every_preset_states_both_heights():
     assert set(RESOLUTION_KEYS) <= set(ImpactScene.__dataclass_fields__)
     for preset in QUALITIES.values():
         assert set(preset.settings) <= set(RESOLUTION_KEYS)
@@ -111,6 +136,14 @@ def test_a_campaign_sweeps_the_presets_and_shows_each_scale(tmp_path):
     assert len(runs) == 12
     for run in runs:
         assert quality_of(run.scene) == run.point["quality"]
-    with pytest.raises(ParameterError, match="base scene.*quality 'draft'.*scale 'paper' was given"):
-        path.write_text('scale = "paper"\n[set]\nquality = "draft"\n')
+    # a point's preset replaces the base's scale, as its keys replace the base's
+    path.write_text('scale = "paper"\nmodels = ["dem-fe"]\n[[point]]\nquality = "draft"\n'
+                    '[[point]]\nheight = 20\n')
+    first, second = Campaign.from_toml(path).runs()
+    assert first.point["quality"] == "draft" and first.scene.dem_width == 2.0
+    assert second.point["quality"] == "paper" and second.scene.dem_width == 4.0
+    # presets with a resolution key of their own given otherwise are refused, so that no two
+    # presets' runs ever fall into one "custom" ensemble
+    path.write_text('[set]\nsubcycle = 4\n[sweep]\nquality = ["draft", "paper"]\n')
+    with pytest.raises(ParameterError, match="quality 'draft' sets subcycle = 1"):
         Campaign.from_toml(path)

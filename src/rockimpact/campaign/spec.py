@@ -36,7 +36,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from ..errors import ParameterError
-from ..scenes.impact.quality import QUALITIES, quality_of
+from ..scenes.impact.quality import QUALITIES, over, quality_of
 from ..scenes.impact.scene import ImpactScene
 
 #: The models a campaign may run.
@@ -131,10 +131,8 @@ class Campaign:
             scene_file = Path(base_dir) / data["scene"]
             base.update(read_toml(scene_file, "scene file"))
             _check_scene_keys(base, f"scene file {scene_file}: ")
-        for key in ("scale", "quality"):
-            if key in data:
-                base[key] = data[key]
-        base.update(_table(data, "set"))
+        base = over(base, {k: data[k] for k in ("scale", "quality") if k in data})
+        base = over(base, _table(data, "set"))
         sweep = _table(data, "sweep")
         both = sorted(set(_table(data, "set")) & set(sweep))
         if both:
@@ -165,7 +163,7 @@ class Campaign:
     # ------------------------------------------------------------ the runs
     def scene(self, point: dict, seed: int | None = None) -> ImpactScene:
         """The scene of ``point`` (and ``seed``), or an error that names the point."""
-        values = {**self.base, **point}
+        values = over(self.base, point)
         if seed is not None:
             values["seed"] = seed
         try:

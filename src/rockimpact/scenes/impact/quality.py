@@ -11,8 +11,8 @@ preset's own strata; ``benchmarks/accuracy_paper.toml``, ``python benchmarks/acc
 - the bias of its ensemble mean against the paper preset's, with Welch's 95 % interval;
 - the scatter of one packing (the relative standard deviation over the packings), which
   every single run carries on top, whatever its preset;
-- its cost: the particle-steps and the seconds of stage iii and the impact per run, over
-  the paper preset's, and the grains of its stratum.
+- its cost: the particle-steps of stage iii and the impact per run, over the paper
+  preset's, and the grains of its stratum.
 
 A scene is said to be of a preset when its resolution keys are the preset's
 (:func:`quality_of`), however they were given; otherwise it is "custom".
@@ -21,6 +21,7 @@ A scene is said to be of a preset when its resolution keys are the preset's
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 from ...errors import ParameterError
@@ -77,7 +78,7 @@ class Quality:
             cells = []
             for height in HEIGHTS:
                 value = table[output][height]
-                cells.append(f"{100 * value[0]:+.0f} ± {100 * value[1]:.0f} %" if signed
+                cells.append(f"{100 * value[0]:+.1f} ± {100 * value[1]:.1f} %" if signed
                              else f"{100 * value:.0f} %")
             return " / ".join(cells)
 
@@ -123,20 +124,43 @@ QUALITIES = {
 }
 
 
-def quality_values(name: str, scale: str | None, given: dict) -> tuple[str, dict]:
-    """The scale and the keys of preset ``name``, checked against a ``scale`` given beside it
-    and the scene keys ``given`` (a file's and the overrides, SI): a preset's key given with
-    another value is refused, since its stated error holds only for its own settings."""
-    from .scene import SCALES, UNITS
+def over(lower: dict, higher: dict) -> dict:
+    """Scene keys ``higher`` over ``lower``: a ``scale`` or ``quality`` that ``higher`` gives
+    replaces both of ``lower``'s (a preset and a scale are two ways to say one thing)."""
+    merged = {**lower, **higher}
+    if "scale" in higher or "quality" in higher:
+        for key in ("scale", "quality"):
+            if key not in higher:
+                merged.pop(key, None)
+    return merged
 
-    if name not in QUALITIES:
+
+def preset_values(name: str) -> dict:
+    """Every resolution key's value under preset ``name``: the scene's defaults, its scale's
+    and its own settings (SI)."""
+    from .scene import SCALES, ImpactScene
+
+    preset = QUALITIES[name]
+    values = {k: ImpactScene.__dataclass_fields__[k].default for k in RESOLUTION_KEYS}
+    values.update({**SCALES[preset.scale], **preset.settings})
+    return values
+
+
+def quality_values(name, scale: str | None, given: dict) -> tuple[str, dict]:
+    """The scale and the keys of preset ``name``, checked against a ``scale`` given beside it
+    (at the same level) and the scene keys ``given`` (SI): a resolution key given with
+    another value than the preset's is refused, since its stated error holds only for its
+    own settings."""
+    from .scene import UNITS
+
+    if not isinstance(name, str) or name not in QUALITIES:
         raise ParameterError(f"quality must be one of {list(QUALITIES)}, got {name!r}")
     preset = QUALITIES[name]
     if scale is not None and scale != preset.scale:
         raise ParameterError(f"quality {name!r} is the {preset.scale} scale's box with its own "
                              f"settings; scale {scale!r} was given as well: give one of them")
-    values = {**SCALES[preset.scale], **preset.settings}
-    clashes = [k for k in values if k in given and not _same(given[k], values[k])]
+    values = preset_values(name)
+    clashes = [k for k in values if k in given and not _same(k, given[k], values[k])]
     if clashes:
         sets = ", ".join(f"{k} = {values[k]!r} [{UNITS[k]}]" for k in clashes)
         also = ", ".join(f"{k} = {given[k]!r} [{UNITS[k]}]" for k in clashes)
@@ -148,14 +172,8 @@ def quality_values(name: str, scale: str | None, given: dict) -> tuple[str, dict
 
 def quality_of(scene) -> str:
     """The preset whose resolution keys ``scene`` has, or "custom"."""
-    from .scene import SCALES, ImpactScene
-
-    defaults = ImpactScene.__dataclass_fields__
-    for name, preset in QUALITIES.items():
-        values = {k: defaults[k].default for k in RESOLUTION_KEYS}
-        values.update({k: v for k, v in {**SCALES[preset.scale], **preset.settings}.items()
-                       if k in RESOLUTION_KEYS})
-        if all(_same(getattr(scene, k), v) for k, v in values.items()):
+    for name in QUALITIES:
+        if all(_same(k, getattr(scene, k), v) for k, v in preset_values(name).items()):
             return name
     return "custom"
 
@@ -172,7 +190,10 @@ def quality_report(scene) -> dict:
     return out
 
 
-def _same(a, b) -> bool:
-    if isinstance(a, str) or isinstance(b, str):
+def _same(key: str, a, b) -> bool:
+    """Whether a given value ``a`` of ``key`` is the preset's ``b`` (numbers to 1e-12)."""
+    if isinstance(b, str):
         return a == b
+    if isinstance(a, bool) or not isinstance(a, numbers.Real):
+        raise ParameterError(f"{key} must be a number, got {a!r}")
     return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=0.0)

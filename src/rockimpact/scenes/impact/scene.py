@@ -218,18 +218,19 @@ class ImpactScene:
     def from_dict(cls, data: dict, scale: str | None = None, quality: str | None = None,
                   **overrides) -> "ImpactScene":
         """A scene from scene-file keys (``theta0`` in degrees) on top of the values of
-        ``scale`` (or the file's ``scale``; "paper" by default) or of the preset ``quality``
-        (or the file's; :mod:`~rockimpact.scenes.impact.quality`: a preset refuses a scale
-        or a key of its own given with another value), then ``overrides``."""
+        ``scale`` or of the preset ``quality`` (:mod:`~rockimpact.scenes.impact.quality`;
+        either given here replaces the file's ``scale`` and ``quality``; "paper" by
+        default; a preset refuses a scale given beside it, and a resolution key of its own
+        given with another value), then ``overrides``."""
         known = {f.name for f in fields(cls)} | {"scale", "quality"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ParameterError(f"unknown scene key(s) {unknown}; known: {sorted(known)}")
-        scale = scale or data.get("scale")
+        if scale is None and quality is None:  # else the caller's replace the file's
+            scale, quality = data.get("scale"), data.get("quality")
         if scale is not None and scale not in SCALES:
             raise ParameterError(f"scale must be one of {sorted(SCALES)}, got {scale!r}")
         data = {k: _with_unit(k, v) for k, v in data.items()}
-        quality = quality or data.get("quality")
         if quality is not None:
             from .quality import quality_values
 
