@@ -269,7 +269,8 @@ def welch(a: list, b: list) -> tuple[float | None, float | None]:
 
 
 #: The paper-scale reference point: the paper's settings (its other keys as the base's)
-PAPER_REFERENCE = {"scale": "paper", "dem_width": 4.0, "dem_depth": 4.0, "safety": 0.25}
+PAPER_REFERENCE = {"scale": "paper", "dem_width": 4.0, "dem_depth": 4.0, "safety": 0.25,
+                   "d50": 0.09}
 
 
 def _paper_label(point: dict) -> str:
