@@ -90,19 +90,22 @@ def _finite(x) -> bool:
     return isinstance(x, (int, float)) and math.isfinite(x)
 
 
-def _cost(runs: dict) -> dict:
-    seconds = [r["seconds"] + r["stages.equilibrium_seconds"] for r in runs.values()]
-    psteps = [r["n_grains"] * (r["steps"] + r["stages.equilibrium_steps"])
-              for r in runs.values()]
-    return {"seconds_per_run": sum(seconds) / len(seconds),
-            "particle_steps_per_run": sum(psteps) / len(psteps),
-            "grains": sum(r["n_grains"] for r in runs.values()) / len(runs)}
+def _cost(rows) -> dict:
+    """The mean cost of the runs ``rows``: stage iii and the impact's wall seconds and
+    particle-steps, and the grains."""
+    rows = list(rows)
+    return {"seconds_per_run": _mean([r["seconds"] + r["stages.equilibrium_seconds"]
+                                      for r in rows]),
+            "particle_steps_per_run": _mean([r["n_grains"] * (r["steps"]
+                                                              + r["stages.equilibrium_steps"])
+                                             for r in rows]),
+            "grains": _mean([r["n_grains"] for r in rows])}
 
 
 def point_report(label, point, runs, reference_runs) -> dict:
     from rockimpact.campaign import interval
 
-    row = {"point": label, **point, "n": len(runs), **_cost(runs)}
+    row = {"point": label, **point, "n": len(runs), **_cost(runs.values())}
     for output in OUTPUTS:
         n, mean, std, ci = interval([r.get(output) for r in runs.values()])
         _, ref_mean, _, ref_ci = interval([r.get(output) for r in reference_runs.values()])
@@ -129,8 +132,8 @@ def observed_order(points: dict, reference: dict, key: str) -> dict | None:
     for output in OUTPUTS:
         errors = {}
         for value, runs in levels[1:]:
-            e = _relative_errors(runs, finest, output)
-            errors[value] = sum(abs(x) for x in e) / len(e)  # mean |error| per packing
+            # mean |error| per packing
+            errors[value] = _mean([abs(x) for x in _relative_errors(runs, finest, output)])
         orders = {}
         for h in runs_of:
             if 2 * h in runs_of and 4 * h in runs_of:
@@ -285,10 +288,11 @@ def _paper_label(point: dict) -> str:
 def _reference_stats(runs: list, folder: Path) -> dict:
     from rockimpact.campaign import interval
 
-    ref = {"n": len(runs), "seeds": sorted(r["seed"] for r in runs), **_cost_of(runs)}
+    ref = {"n": len(runs), "seeds": sorted(r["seed"] for r in runs), **_cost(runs)}
     for o in OUTPUTS:
         n, mean, std, ci = interval([r.get(o) for r in runs])
         ref[o] = {"mean": mean, "std": std, "ci95": ci}
+    ref["scatter"] = {o: ref[o]["std"] / ref[o]["mean"] for o in OUTPUTS}
     splits = [energy_split(folder / "runs" / f"{r['key']}.h5", r["e_kin_in"]) for r in runs]
     ref["energy_split"] = {}
     for k in splits[0]:
@@ -297,16 +301,12 @@ def _reference_stats(runs: list, folder: Path) -> dict:
     return ref
 
 
-def _cost_of(runs: list) -> dict:
-    return _cost({k: r for k, r in enumerate(runs)})
-
-
 def _against(runs: list, paper: list) -> dict:
     """One point against the paper reference at one height: Welch's relative difference of
     each output's mean, one packing's relative scatter, and the cost over the paper's."""
     from rockimpact.campaign import interval
 
-    cost, paper_cost = _cost_of(runs), _cost_of(paper)
+    cost, paper_cost = _cost(runs), _cost(paper)
     out = {"n": len(runs), **cost,
            "cost_ratio": cost["particle_steps_per_run"] / paper_cost["particle_steps_per_run"],
            "seconds_ratio": cost["seconds_per_run"] / paper_cost["seconds_per_run"]}
@@ -333,9 +333,6 @@ def paper_report(rows: list, folder: Path) -> dict:
         if not paper:
             continue
         out["paper_reference"][key] = _reference_stats(paper, folder)
-        out["paper_reference"][key]["scatter"] = {
-            o: out["paper_reference"][key][o]["std"] / out["paper_reference"][key][o]["mean"]
-            for o in OUTPUTS}
         for label, runs in points.items():
             out["against_paper"].setdefault(label, {})[key] = _against(runs, paper)
         bimpam = [r for r in rows if r["model"] == "bimpam" and r["height"] == height]

@@ -42,8 +42,8 @@ from ..scenes.impact.scene import ImpactScene
 #: The models a campaign may run.
 MODELS = ("dem-fe", "bimpam")
 #: The campaign file's own keys.
-TOP_KEYS = ("scene", "scale", "quality", "packings", "seeds", "models", "checkpoint_every", "set",
-            "sweep", "point")
+TOP_KEYS = ("scene", "scale", "quality", "packings", "seeds", "models", "checkpoint_every",
+            "set", "sweep", "point")
 #: The scene keys BIMPAM reads (the launch and the block).
 BIMPAM_KEYS = ("height", "theta0", "block_radius", "block_mass")
 #: The keys a point may set: every scene key, the scale and the quality preset.

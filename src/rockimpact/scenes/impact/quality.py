@@ -146,11 +146,11 @@ def preset_values(name: str) -> dict:
     return values
 
 
-def quality_values(name, scale: str | None, given: dict) -> tuple[str, dict]:
-    """The scale and the keys of preset ``name``, checked against a ``scale`` given beside it
-    (at the same level) and the scene keys ``given`` (SI): a resolution key given with
-    another value than the preset's is refused, since its stated error holds only for its
-    own settings."""
+def quality_values(name, scale: str | None, given: dict) -> dict:
+    """The resolution keys of preset ``name`` (:func:`preset_values`), checked against a
+    ``scale`` given beside it (at the same level) and the scene keys ``given`` (SI): a
+    resolution key given with another value than the preset's is refused, since its stated
+    error holds only for its own settings."""
     from .scene import UNITS
 
     if not isinstance(name, str) or name not in QUALITIES:
@@ -167,7 +167,7 @@ def quality_values(name, scale: str | None, given: dict) -> tuple[str, dict]:
         raise ParameterError(f"quality {name!r} sets {sets}, and {also} was given too: drop the "
                              "key or the preset (a preset's stated error holds only for its "
                              "own settings)")
-    return preset.scale, values
+    return values
 
 
 def quality_of(scene) -> str:

@@ -236,7 +236,7 @@ class ImpactScene:
 
             given = {k: v for k, v in {**data, **overrides}.items()
                      if k not in ("scale", "quality")}
-            scale, values = quality_values(quality, scale, given)
+            values = quality_values(quality, scale, given)
         else:
             values = dict(SCALES[scale or "paper"])
         values.update({k: v for k, v in data.items() if k not in ("scale", "quality")})
