@@ -65,6 +65,18 @@ def lens_volume(d, r_big, r_small):
     return np.where(full, 4.0 / 3.0 * math.pi * r**3, np.where(none, 0.0, lens))
 
 
+def _row_norms(v: np.ndarray) -> np.ndarray:
+    """|v| of every row of (n, 3) ``v``, column by column (NumPy's reductions over the short
+    axis of an (n, 3) array are several times slower; the sum is in the same order)."""
+    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+
+
+def _squared_distances(position: np.ndarray, center) -> np.ndarray:
+    """|x - c|^2 of every row of ``position`` (n, 3) [m2], column by column."""
+    dx, dy, dz = (position[:, k] - center[k] for k in range(3))
+    return dx * dx + dy * dy + dz * dz
+
+
 def measure_sphere(particles, contacts, center, radius: float) -> SphereMeasurement:
     """Stress, porosity and coordination in the sphere of ``center`` [m] and ``radius`` [m]
     of the grains ``particles`` and their ``contacts`` (a simulation's, or a snapshot's)."""
@@ -82,7 +94,7 @@ def measure_spheres(particles, contacts, centers, radius: float) -> list[SphereM
     reach = radius + (float(p.radius.max()) if len(p) else 0.0)
     near = np.zeros(len(p), dtype=bool)
     for c in centers:
-        near |= np.sum((p.position - c) ** 2, axis=1) < reach * reach
+        near |= _squared_distances(p.position, c) < reach * reach
     grains = np.flatnonzero(near)
     local = np.full(len(p), -1, dtype=np.int64)
     local[grains] = np.arange(grains.size)
@@ -99,7 +111,7 @@ def _contact_arms(particles, contacts, near, local, n_near):
     keep = near[rows] | near[cols]
     rows, cols, pair_force = rows[keep], cols[keep], c.pair_force[keep]
     branch = p.position[cols] - p.position[rows]
-    length = np.linalg.norm(branch, axis=1)
+    length = _row_norms(branch)
     touching = length < p.radius[rows] + p.radius[cols]
     rows, cols, branch, length = rows[touching], cols[touching], branch[touching], length[touching]
     force = pair_force[touching, 0:3]  # on the row grain
@@ -118,7 +130,7 @@ def _in_sphere(p, grains, center, radius, rows, cols, arm_i, arm_j, force,
     """The sphere's measurement from the near ``grains`` (global rows) and their contacts
     in local indices."""
     volume = 4.0 / 3.0 * math.pi * radius**3
-    dist = np.linalg.norm(p.position[grains] - center, axis=1)
+    dist = np.sqrt(_squared_distances(p.position[grains], center))
     inside = dist < radius
     solid = float(np.sum(lens_volume(dist, radius, p.radius[grains])))
     inside_or_far = np.append(inside, False)  # index -1: a partner that is not near

@@ -186,19 +186,28 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
             dist = ((pos[i, 0] - plane_point[w, 0]) * nwx + (pos[i, 1] - plane_point[w, 1]) * nwy
                     + (pos[i, 2] - plane_point[w, 2]) * nwz)
             delta = ri - dist
+            touching = delta > 0.0
+            if not touching and not near:
+                # apart, the usual case: the spring is reset without writing over a zero
+                # (every grain meets every plane each step)
+                if (plane_shear[i, w, 0] != 0.0 or plane_shear[i, w, 1] != 0.0
+                        or plane_shear[i, w, 2] != 0.0):
+                    plane_shear[i, w, 0] = 0.0
+                    plane_shear[i, w, 1] = 0.0
+                    plane_shear[i, w, 2] = 0.0
+                continue
             # normal from the grain to the wall
             nx, ny, nz = -nwx, -nwy, -nwz
             vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
             un = 0.0
             if predicted:
                 un = vel_p[i, 0] * nx + vel_p[i, 1] * ny + vel_p[i, 2] * nz
-            touching = delta > 0.0
             if not touching:
                 plane_shear[i, w, 0] = 0.0
                 plane_shear[i, w, 1] = 0.0
                 plane_shear[i, w, 2] = 0.0
                 # unless about to touch or just apart: then the dashpot's impulse alone
-                if not (near and delta + abs(un) * h > 0.0):
+                if delta + abs(un) * h <= 0.0:
                     continue
             a = ri - 0.5 * delta
             if rotate and touching:
