@@ -1,7 +1,7 @@
 """Stratum generation benchmark: pluviation wall time, and the stratum it makes, against grain
 count; the seed-to-seed spread of the stratum (issues 3 and 14).
 
-    python benchmarks/strata.py --json [--paper] [--spread N] [--reference]
+    python benchmarks/strata.py --json [--paper] [--spread N] [--reference] [--soft S]
 
 Pluviates the paper's grains (D50 = 0.09 m, Cu = 1.5, mu0 = 0, fall 0.2 m, K_n/D = 90 MPa)
 into boxes of growing size and prints {"rows": [{"size", "n_grains", "seconds", "steps",
@@ -10,7 +10,9 @@ into boxes of growing size and prints {"rows": [{"size", "n_grains", "seconds", 
 ``--spread N`` adds "spread": the demo box (2 x 2 x 1.5 m) for seeds 1..N by the default
 procedure and by the reference one (:data:`REFERENCE`, the procedure of 2026-12-12), one
 row each, and per procedure the mean, standard deviation and range of e, K0, coordination
-and P-wave speed. ``--reference`` times the reference procedure in the rows too.
+and P-wave speed. ``--reference`` times the reference procedure in the rows too. ``--soft S``
+adds the soft rain (``rain_stiffness`` = S) to the rows and, as a third procedure "soft", to
+the spread.
 The P-wave speed is measured as stage ii of the impact measures it (slabs at 25 % and 70 %
 of the depth, the paper's law without dashpots).
 Targets (issue 14): 11k grains in <= 20 s, the paper's stratum in <= 8 minutes (goal 5),
@@ -80,10 +82,13 @@ def main(argv=None) -> int:
                     help="seeds 1..N of the demo box, by both procedures")
     ap.add_argument("--reference", action="store_true",
                     help="time the reference procedure in the rows too")
+    ap.add_argument("--soft", type=float, default=None, metavar="S",
+                    help="add the soft rain of rain_stiffness S")
     args = ap.parse_args(argv)
     import numba
 
-    procedures = {"default": {}, **({"reference": REFERENCE} if args.reference else {})}
+    soft = {} if args.soft is None else {"soft": {"rain_stiffness": args.soft}}
+    procedures = {"default": {}, **({"reference": REFERENCE} if args.reference else {}), **soft}
     rows = []
     for size in SIZES + ([PAPER] if args.paper else []):
         for options in procedures.values():
@@ -92,7 +97,7 @@ def main(argv=None) -> int:
     out = {"rows": rows, "threads": numba.get_num_threads()}
     if args.spread:
         seeds = {}
-        for name, options in (("default", {}), ("reference", REFERENCE)):
+        for name, options in {"default": {}, "reference": REFERENCE, **soft}.items():
             seeds[name] = []
             for seed in range(1, args.spread + 1):
                 seeds[name].append(generation_row(DEMO, seed, options=options))

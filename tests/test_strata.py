@@ -136,6 +136,107 @@ def test_a_pluviation_is_reproduced_bit_for_bit_whatever_the_thread_count(small_
     assert report1.void_ratio == report.void_ratio and report1.steps == report.steps
 
 
+def test_the_hoppers_waiting_grains_enter_the_simulation_before_their_release(monkeypatch):
+    """The lattice's upper layers wait outside the simulation: after every release test no
+    queued grain is due (its bottom below the release height), the grains in the simulation
+    and in the queue are all the grains at every test, and the queue is emptied."""
+    from rockimpact.generate import pluviation as pl
+
+    counts, margins = [], []
+    apply = pl._Hopper.apply
+
+    def checked(hopper, sim):
+        apply(hopper, sim)
+        queued = len(hopper.queue)
+        counts.append(len(sim.particles) + queued)
+        if queued:
+            margins.append(hopper.queued_bottoms(sim.time).min()
+                           - hopper.release_height(sim.particles))
+
+    monkeypatch.setattr(pl._Hopper, "apply", checked)
+    plu = pl.Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), rain_stiffness=0.25)
+    plu.generate(seed=2)
+    n = len(plu.psd.sample_volume(1.05 * 0.64 * 0.2 * 0.2 * 0.17, np.random.default_rng(2)))
+    assert len(margins) > 10  # grains did wait
+    assert min(margins) > 0.0
+    assert set(counts) == {n}
+
+
+def _stiffened_column(n, doubling):
+    """A frictionless column of ``n`` grains of 0.1 m settled at a quarter of its stiffness,
+    then stiffened by the pluviation's lock, doubling every ``doubling`` [s] (None: its
+    rule): (simulation, lock, time the stiffening began, largest kinetic energy over the
+    elastic energy at the start)."""
+    from rockimpact.generate.pluviation import _Lock, doubling_time
+
+    d = 0.1
+    x = np.column_stack([np.full(n, 0.05), np.full(n, 0.05), d / 2 + d * np.arange(n)])
+    p = ParticleState.spheres(x, 0.5 * d, 2690.0, rotation=False)
+
+    def law_at(s):
+        return LinearCoulomb(kn_over_d=s * 90e6, friction=0.0, restitution=0.5,
+                             dashpot="half-step")
+
+    sim = Simulation(p, law_at(0.25), planes=box_planes((0, 0, 0), (0.1001, 0.1001, 10.0)),
+                     safety=0.7, max_initial_overlap=0.01)
+    sim.run(until=At(seconds=3.0))
+    elastic = sim.elastic_energy()
+    assert sim.energy().kinetic < 1e-3 * elastic  # settled
+
+    class Empty:
+        done = True
+
+    doubling = doubling_time(n * d, sim.law, sim.particles) if doubling is None else doubling
+    lock = _Lock(Empty(), 1e-9, 0.35, law_at, 0.25, 0.7, doubling_time=doubling)
+    sim.operations.append(lock)
+    start, kinetic = sim.time, 0.0
+    while lock.time is None:
+        sim.run(until=At(step=sim.step + 10))
+        kinetic = max(kinetic, sim.energy().kinetic)
+    return sim, lock, start, kinetic / elastic, doubling
+
+
+def test_stiffening_a_settled_column_is_nearly_quasi_static():
+    """A frictionless column of 20 equal grains settled at a quarter of its stiffness, then
+    stiffened by the pluviation's lock and its friction raised: the step returns to the
+    full law's, each contact's overlap to its static value (the weight above over the full
+    stiffness, within 1 %), and the kinetic energy stays below 2 % of the elastic energy
+    the springs held; at a quarter of the doubling time it reaches 5 % and more."""
+    from rockimpact.dem.checks import time_step_limits
+
+    n, d, kappa = 20, 0.1, 90e6
+    sim, lock, start, shaken, doubling = _stiffened_column(n, None)
+    assert lock.stiff_time - start == pytest.approx(2 * doubling, rel=0.1)  # two doublings
+    full = LinearCoulomb(kn_over_d=kappa, friction=0.35, restitution=0.5, dashpot="half-step")
+    assert sim.law == full
+    assert sim.dt == pytest.approx(0.7 * min(time_step_limits(full, sim.particles).values()))
+    assert shaken < 2e-2
+    q = sim.particles
+    z = np.sort(q.position[:, 2])
+    weight_above = q.mass[0] * 9.81 * np.arange(n - 1, 0, -1)
+    assert d - np.diff(z) == pytest.approx(weight_above / (kappa * d), rel=1e-2)  # k = (K_n/D) d
+    assert _stiffened_column(n, 0.25 * doubling)[3] > 5e-2
+
+
+def test_a_soft_rain_takes_fewer_steps_and_ends_at_the_laws_stiffness():
+    """At a quarter of the stiffness the rain's step is twice as long: a frictionless rain
+    (the paper's dense stratum) takes under 0.8 of the steps at full stiffness, the
+    contacts reach the law's stiffness before the friction is raised, and the void ratio
+    is the full-stiffness one's within 0.02 (one seed of a small box); the full-stiffness
+    rain keeps the cache key of algorithm 4's packings."""
+    from rockimpact.generate.pluviation import Pluviation
+
+    full = Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17))
+    soft = replace(full, rain_stiffness=0.25)
+    assert "rain_stiffness" not in full.parameters() and full.parameters()["algorithm"] == 4
+    assert soft.parameters()["rain_stiffness"] == 0.25
+    (_, hard), (_, gentle) = full.generate(seed=4), soft.generate(seed=4)
+    assert gentle.steps < 0.8 * hard.steps
+    assert gentle.stiff_time < gentle.lock_time < gentle.settling_time
+    assert hard.stiff_time <= hard.lock_time
+    assert gentle.void_ratio == pytest.approx(hard.void_ratio, abs=0.02)
+
+
 def test_pluviation_refuses_bad_input_and_says_when_it_does_not_settle():
     from rockimpact.generate.pluviation import Pluviation, SettlingError
 
@@ -145,6 +246,9 @@ def test_pluviation_refuses_bad_input_and_says_when_it_does_not_settle():
         Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), safety=1.1)
     with pytest.raises(ParameterError, match=r"skin_ratio must be positive and finite, got 0 \[-\]"):
         Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), skin_ratio=0.0)
+    for bad in (0.0, 1.5):
+        with pytest.raises(ParameterError, match=r"rain_stiffness must .*got %g \[-\]" % bad):
+            Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), rain_stiffness=bad)
     with pytest.raises(SettlingError, match=r"did not settle in .* s"):
         Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), max_time=0.05).generate(seed=1)
 
@@ -351,3 +455,21 @@ def test_stratum_command_reaches_a_target_dr_through_the_specimen_search(small_p
     assert (out["e_min"], out["e_max"]) == (pytest.approx(e_min), pytest.approx(e_max))
     assert main([a if a != "0.6" else "1.4" for a in argv]) == 2
     assert "dr must lie in [0.0, 1.0]" in capsys.readouterr().err
+
+
+def test_a_scenes_rain_stiffness_reaches_its_pluviation_and_its_run_key_only_when_soft():
+    """The scene key ``rain_stiffness``: passed to the stratum's pluviation, in the run key
+    only below 1 (a stored run's key is unchanged), refused outside (0, 1] by name."""
+    from rockimpact.campaign.spec import run_key
+    from rockimpact.scenes.impact import ImpactScene
+
+    reference = ImpactScene.from_dict({"scale": "demo", "height": "4.9 m", "seed": 1})
+    assert "rain_stiffness" not in reference.identity()
+    assert run_key("dem-fe", reference) == "dem-fe-46a4a640e25c5288"
+    soft = ImpactScene.from_dict({"scale": "demo", "rain_stiffness": 0.25})
+    assert soft.pluviation().rain_stiffness == 0.25 and soft.identity()["rain_stiffness"] == 0.25
+    assert reference.pluviation().parameters() == replace(soft.pluviation(),
+                                                          rain_stiffness=1.0).parameters()
+    for bad in (0.0, 1.5):
+        with pytest.raises(ParameterError, match=r"rain_stiffness must .*got %g \[-\]" % bad):
+            ImpactScene(rain_stiffness=bad)

@@ -9,18 +9,24 @@ stratum; e_max/e_min from series of pluviations varying the fall height and mu0)
    speed of a fall from ``fall_height``, sqrt(2 g h_f) (a moving hopper: grains of
    prescribed motion); each grain is released, at that speed, when its bottom is half a
    grain above the deposit (the top of the grains slower than 30 % of the fall speed), so
-   the rain is continuous and every grain lands as if it had fallen h_f;
+   the rain is continuous and every grain lands as if it had fallen h_f; in a soft rain
+   (3) the lattice's upper layers wait outside the simulation, which they enter a few
+   layers at a time before their release (they touch nothing: only their work is saved);
 3. deposition uses the grains' contact law with friction ``friction`` (mu0) and dashpots of
    restitution ``restitution`` (a numerical device of the deposition only, which the
-   e_max/e_min calibration absorbs); the run ends when the mean kinetic energy per grain
-   falls below ``ke_tolerance`` m_mean g D50 (the settling criterion) or fails after
-   ``max_time``;
-4. once every grain is released and the mean kinetic energy per grain is below
-   ``lock_level`` m_mean g D50 (the rain has landed), the friction is raised to
-   ``lock_friction``: a frictionless deposit has no angle of repose, and the slow flow that
-   flattens its surface took three quarters of the run; the void ratio and K0 inside are
-   already set (tangential springs start from zero), as when the paper raises mu to 0.35
-   after deposition;
+   e_max/e_min calibration absorbs), while the grains rain at ``rain_stiffness`` of the
+   law's stiffness (1 by default; a soft rain below it takes a step 1/sqrt of it times
+   longer); the run ends when the mean kinetic energy per grain falls below
+   ``ke_tolerance`` m_mean g D50 (the settling criterion) or fails after ``max_time``;
+4. once every grain is released, a soft rain's contacts are stiffened to the law's own
+   stiffness, doubling in 20 times the time a wave takes to cross the box's height, in
+   steps of 50 time steps (nearly quasi-static: stiffened at once, the shaken frictionless
+   deposit lost coordination and K0 beyond the seed-to-seed spread); once the mean kinetic
+   energy per grain is then below ``lock_level`` m_mean g D50 (the rain has landed), the
+   friction is raised to ``lock_friction``: a frictionless deposit has no angle of repose,
+   and the slow flow that flattens its surface took three quarters of the run; the void
+   ratio and K0 inside are already set (tangential springs start from zero), as when the
+   paper raises mu to 0.35 after deposition;
 5. grains whose tops stand above the box height are removed.
 
 The report gives the void ratio, porosity and density measured in a sphere at mid-height
@@ -37,9 +43,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .. import constants
+from ..dem.checks import time_step_limits
 from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
-from ..errors import ParameterError, RockImpactError, check_nonnegative, check_positive
+from ..errors import (ParameterError, RockImpactError, check_nonnegative, check_positive,
+                      check_range)
 from ..measure.sphere import measure_sphere
 from ..roles import Generator, Operation
 from ..simulation import Simulation
@@ -61,7 +69,8 @@ class PluviationReport:
     Attributes: n_grains, void_ratio e [-], porosity [-], solid_fraction [-], density (dry
     bulk) [kg/m3], k0 = sigma_h/sigma_v [-], coordination [-], settling_time (simulated)
     [s], seconds (wall clock) [s], d10, d50, d60 (realised) [m], seed, steps (time steps of
-    the deposition), lock_time (when the friction was raised) [s].
+    the deposition), lock_time (when the friction was raised) [s], stiff_time (when the
+    contacts reached the law's stiffness after the soft rain) [s].
     """
 
     n_grains: int
@@ -79,6 +88,7 @@ class PluviationReport:
     seed: int
     steps: int = 0
     lock_time: float = float("nan")
+    stiff_time: float = float("nan")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -87,39 +97,117 @@ class PluviationReport:
 class _Hopper(Operation):
     """The frozen lattice descends at the fall speed; each grain is released (its FIXED flag
     cleared, keeping the fall speed) when its bottom reaches a gap of half a grain above the
-    deposit, so that every grain lands at about sqrt(2 g h_f) and the rain is continuous."""
+    deposit, so that every grain lands at about sqrt(2 g h_f) and the rain is continuous.
 
-    def __init__(self, speed, gap, landed_speed):
+    Only the lattice's lowest layers are in the simulation: the grains above wait in a
+    queue, outside the neighbour grid and the lists (they touch nothing), and enter it,
+    still frozen, a few layers at a time before they are released (:meth:`hold_back`)."""
+
+    def __init__(self, speed, gap, landed_speed, layer_height):
         self.trigger = Every(steps=10)
         self.speed, self.gap, self.landed_speed = speed, gap, landed_speed
+        # a queued grain enters when its bottom is within `enter` of the release height,
+        # and every grain within `batch` enters with it: a list rebuild every few layers
+        self.enter, self.batch = 2.0 * layer_height, 5.0 * layer_height
+        self.queue = None
         self.done = False
+
+    def hold_back(self, sim) -> None:
+        """Take the grains above the first batch out of ``sim`` into the queue (``sim`` was
+        made with all of them, so that its step fits the lightest)."""
+        p = sim.particles
+        wait = p.position[:, 2] - p.radius > self.gap + self.batch
+        self.queue = p.subset(np.flatnonzero(wait))
+        self.queue_time = sim.time
+        sim.replace_grains(~wait, p.subset(np.zeros(0, dtype=np.int64)))
+
+    def queued_bottoms(self, time: float) -> np.ndarray:
+        """Heights of the queued grains' bottoms at ``time`` [m]."""
+        q = self.queue
+        return q.position[:, 2] - q.radius - self.speed * (time - self.queue_time)
+
+    def release_height(self, particles) -> float:
+        """Grains of the lattice whose bottom is below it are released [m]: half a grain
+        above the landed grains' top."""
+        p = particles
+        landed = ((p.flags & FIXED) == 0) & (np.sum(p.velocity**2, axis=1)
+                                             < self.landed_speed**2)
+        top = float(np.max(p.position[landed, 2] + p.radius[landed])) if landed.any() else 0.0
+        return top + self.gap
+
+    def _admit(self, sim, release_height: float) -> None:
+        """Queued grains in the simulation, if the lowest is within ``enter`` of
+        ``release_height`` [m]: all those within ``batch`` of it, at their place now."""
+        q = self.queue
+        if q is None or len(q) == 0:
+            return
+        bottom = self.queued_bottoms(sim.time)
+        if bottom.min() > release_height + self.enter:
+            return
+        come = bottom <= release_height + self.batch
+        added = q.subset(np.flatnonzero(come))
+        added.position[:, 2] -= self.speed * (sim.time - self.queue_time)
+        self.queue = q.subset(np.flatnonzero(~come))
+        sim.replace_grains(np.ones(len(sim.particles), dtype=bool), added)
 
     def apply(self, sim) -> None:
         p = sim.particles
         frozen = (p.flags & FIXED) != 0
-        if not frozen.any():
+        if not frozen.any() and (self.queue is None or len(self.queue) == 0):
             self.done = True
             return
-        free = ~frozen
-        landed = free & (np.sum(p.velocity**2, axis=1) < self.landed_speed**2)
-        top = float(np.max(p.position[landed, 2] + p.radius[landed])) if landed.any() else 0.0
-        release = frozen & (p.position[:, 2] - p.radius <= top + self.gap)
+        height = self.release_height(p)
+        self._admit(sim, height)
+        p = sim.particles
+        frozen = (p.flags & FIXED) != 0
+        release = frozen & (p.position[:, 2] - p.radius <= height)
         p.flags[release] &= np.uint8(0xFF ^ FIXED)
 
 
-class _Lock(Operation):
-    """Raise the friction to ``friction`` (never lower it) once the hopper is empty and the
-    mean kinetic energy per grain is below ``level`` [J]."""
+def doubling_time(height: float, law, particles) -> float:
+    """How long the stiffening after the rain takes to double the contacts' stiffness [s]:
+    20 times the time a wave takes to cross the deposit's ``height`` [m], the wave's speed
+    estimated as d_min / t_c (a chain of the smallest grains, t_c the ``law``'s critical
+    step, :func:`~rockimpact.dem.checks.time_step_limits`): the deposit's long waves must
+    follow. A frictionless column of 20 grains stiffened from a quarter took a kinetic
+    energy of 1.1 % of the elastic energy it held at this rate, 3.2 % at twice it and 10 %
+    at four times (tests/test_strata.py)."""
+    t_c = min(time_step_limits(law, particles).values())
+    return 20.0 * height * t_c / (2.0 * float(particles.radius.min()))
 
-    def __init__(self, hopper, level, friction):
-        self.trigger = Every(steps=50)
+
+class _Lock(Operation):
+    """Once the hopper is empty: stiffen the contacts from the fraction ``stiffness`` of the
+    law's own stiffness to all of it (``law_at(s)``: the law at the fraction s), doubling
+    it every ``doubling_time`` [s] (:func:`doubling_time`) in steps of :attr:`EVERY` time
+    steps, so that the packing takes its new overlaps nearly quasi-statically; then, once
+    the mean kinetic energy per grain is below ``level`` [J], raise the friction to
+    ``friction`` (never lower it)."""
+
+    EVERY = 50  #: steps between two applications
+
+    def __init__(self, hopper, level, friction, law_at, stiffness, safety, doubling_time):
+        self.trigger = Every(steps=self.EVERY)
         self.hopper, self.level, self.friction = hopper, level, friction
+        self.law_at, self.stiffness, self.safety = law_at, stiffness, safety
+        self.doubling_time = doubling_time
         self.time = None
+        self.stiff_time = None  # when the contacts reached the law's stiffness [s]
 
     def apply(self, sim) -> None:
         if self.time is not None or not self.hopper.done:
             return
         p = sim.particles
+        if self.stiffness < 1.0:
+            self.stiffness = min(1.0, self.stiffness
+                                 * 2.0 ** (self.EVERY * sim.dt / self.doubling_time))
+            law = self.law_at(self.stiffness).replace(friction=sim.law.friction)
+            # the step first: the law refuses a step above its critical one
+            sim.dt = self.safety * min(time_step_limits(law, p).values())
+            sim.law = law
+            return
+        if self.stiff_time is None:
+            self.stiff_time = sim.time
         if 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1))) < self.level:
             sim.law = sim.law.replace(friction=max(self.friction, sim.law.friction))
             self.time = sim.time
@@ -172,6 +260,17 @@ class Pluviation(Generator):
         ``poisson``) instead of the linear law of ``kn_over_d`` and ``kt_ratio``.
     poisson : float
         Poisson's ratio of the Hertz-Mindlin grains [-].
+    rain_stiffness : float
+        The contacts' stiffness while the grains rain, as a fraction of the law's (K_n/D, or
+        E for Hertz-Mindlin) [-], in (0, 1]; the step grows as 1/sqrt of it, and the
+        hopper's upper layers wait in a queue. A grain landing at 2 m/s then overlaps its
+        deposit by 1 % of its diameter instead of 0.5 %. Measured (docs/strata.rst): at
+        0.25 the paper's dense stratum (mu0 = 0) takes 0.6 of the steps (the 4 m cube 12
+        minutes instead of 32-49) and comes out a little denser: within the seed-to-seed
+        spread on the demo's box, beyond the far tighter one of the 4 m cube (e 0.003
+        lower, K0 0.01 lower, coordination 0.04 higher), and a frictional rain denser still
+        (mu0 = 0.3: e 0.02-0.06 lower on a small box); at 1/16, K0 and the P-wave speed left
+        the demo's spread. 1 (the default) is algorithm 4's rain.
     """
 
     psd: PSD
@@ -191,6 +290,7 @@ class Pluviation(Generator):
     lock_friction: float = constants.FRICTION
     young: float | None = None
     poisson: float = 0.25
+    rain_stiffness: float = 1.0
 
     def __post_init__(self):
         lx, ly, lz = (float(v) for v in self.size)
@@ -206,6 +306,10 @@ class Pluviation(Generator):
         check_nonnegative("lock_level", self.lock_level, "-")
         check_nonnegative("lock_friction", self.lock_friction, "-")
         check_positive("skin_ratio", self.skin_ratio, "-")
+        check_range("rain_stiffness", self.rain_stiffness, 0.0, 1.0, "-")
+        if self.rain_stiffness == 0.0:
+            raise ParameterError("rain_stiffness must be > 0 (a fraction of the contacts' "
+                                 "stiffness), got 0 [-]")
         if self.young is not None:
             _ = self.law()  # E and nu checked by the law, with their units
         if not 0.0 < self.safety < 1.0:
@@ -216,7 +320,8 @@ class Pluviation(Generator):
     #: (the hopper's lattice, the release, the friction lock) raises it, so that the cache
     #: never serves a packing of another algorithm (2: the HCP hopper and the lock; 3: the
     #: time step of 0.7 of the critical one and the wider skin; 4: the critical step
-    #: carries the half-step dashpots' factor, 0.81 at e = 0.5).
+    #: carries the half-step dashpots' factor, 0.81 at e = 0.5). A soft rain
+    #: (``rain_stiffness`` < 1, with the hopper's queue) is in the key by that parameter.
     ALGORITHM = 4
 
     def parameters(self) -> dict:
@@ -225,22 +330,33 @@ class Pluviation(Generator):
         out = asdict(self)
         for name in ("young", "poisson") if self.young is None else ("kn_over_d", "kt_ratio"):
             del out[name]  # the keys of the law it does not use (the linear strata's as before)
+        if not self.soft_rain:
+            del out["rain_stiffness"]  # the packings of before it was an option keep their key
         out["algorithm"] = self.ALGORITHM
         out["psd"] = {"d50": self.psd.d50, "cu": self.psd.cu}
         out["size"] = [float(v) for v in self.size]
         return out
 
-    def law(self):
-        """The deposition's law: linear, or Hertz-Mindlin if ``young`` is given, with friction
-        mu0 and half-step dashpots of ``restitution``."""
-        if self.young is not None:
-            return HertzMindlin(young=self.young, poisson=self.poisson, friction=self.friction,
-                                restitution=self.restitution, dashpot="half-step")
-        return self._linear_law()
+    @property
+    def soft_rain(self) -> bool:
+        """Whether the grains rain at less than the law's stiffness: the procedure whose
+        hopper keeps its upper layers in a queue (a full-stiffness rain keeps them in the
+        simulation, so that it makes algorithm 4's packings to the last bit)."""
+        return self.rain_stiffness < 1.0
 
-    def _linear_law(self) -> LinearCoulomb:
+    def law(self, stiffness: float = 1.0):
+        """The deposition's law: linear, or Hertz-Mindlin if ``young`` is given, with friction
+        mu0 and half-step dashpots of ``restitution``; ``stiffness``: the fraction of its
+        stiffness (K_n/D or E) [-]."""
+        if self.young is not None:
+            return HertzMindlin(young=stiffness * self.young, poisson=self.poisson,
+                                friction=self.friction, restitution=self.restitution,
+                                dashpot="half-step")
+        return self._linear_law(stiffness)
+
+    def _linear_law(self, stiffness: float = 1.0) -> LinearCoulomb:
         """The linear law of ``kn_over_d`` (the law the estimate was fitted with)."""
-        return LinearCoulomb(kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
+        return LinearCoulomb(kn_over_d=stiffness * self.kn_over_d, kt_ratio=self.kt_ratio,
                              friction=self.friction, restitution=self.restitution,
                              dashpot="half-step")
 
@@ -273,16 +389,20 @@ class Pluviation(Generator):
         grains.flags |= FIXED
         speed = math.sqrt(2.0 * G * self.fall_height)
         grains.velocity[:, 2] = -speed
-        hopper = _Hopper(speed, 0.5 * self.psd.d_max, 0.3 * speed)
+        hopper = _Hopper(speed, 0.5 * self.psd.d_max, 0.3 * speed, self._layer_height())
         # the dashpots are a device of the deposition: the half-step ones, cheaper and more
         # stable than the second-order ones, which would take 1.6x the steps at 1.25x the cost
-        law = self.law()
+        law = self.law(self.rain_stiffness)
         m_g_d = float(np.mean(grains.mass)) * G * self.psd.d50
-        lock = _Lock(hopper, self.lock_level * m_g_d, self.lock_friction)
+        lock = _Lock(hopper, self.lock_level * m_g_d, self.lock_friction, self.law,
+                     self.rain_stiffness, self.safety,
+                     doubling_time=doubling_time(lz, law, grains))
         sim = Simulation(grains, law, planes=box_planes((0, 0, 0), (lx, ly, 1e3)),
                          safety=self.safety, operations=[hopper, lock],
                          skin=self.skin_ratio * float(np.mean(diameters)),
                          max_initial_overlap=0.01)
+        if self.soft_rain:
+            hopper.hold_back(sim)
         threshold = self.ke_tolerance * m_g_d
 
         def settled(s):
@@ -315,16 +435,25 @@ class Pluviation(Generator):
             coordination=m.coordination, settling_time=settling_time,
             seconds=_time.perf_counter() - start, d10=d["d10"], d50=d["d50"], d60=d["d60"],
             seed=int(seed), steps=int(sim.step),
-            lock_time=float("nan") if lock.time is None else float(lock.time))
+            lock_time=float("nan") if lock.time is None else float(lock.time),
+            stiff_time=float("nan") if lock.stiff_time is None else float(lock.stiff_time))
         return packing, report
+
+    def _spacing(self) -> float:
+        """The hopper lattice's nearest-neighbour distance [m]."""
+        return 1.02 * self.psd.d_max
+
+    def _layer_height(self) -> float:
+        """The distance between the hopper lattice's layers [m]."""
+        return self._spacing() * math.sqrt(2.0 / 3.0)
 
     def _column(self, diameters, lx, ly, rng):
         """Frozen hexagonal close-packed lattice (ABAB layers, nearest neighbours 1.02 d_max
         apart; 1.4 times the grains per height of a cubic lattice, so the rain is denser) above
         the box, each grain jittered in a horizontal disc small enough that no two overlap and
         none touches a wall: positions (n, 3) [m]."""
-        a = 1.02 * self.psd.d_max
-        row, layer_height = a * math.sqrt(3.0) / 2.0, a * math.sqrt(2.0 / 3.0)
+        a = self._spacing()
+        row, layer_height = a * math.sqrt(3.0) / 2.0, self._layer_height()
         shift = np.array([0.5 * a, a / (2.0 * math.sqrt(3.0))])  # B layers over A's hollows
         # the lattice spans nx a in x (odd rows and B layers shifted by a/2) and
         # (ny - 1) row + shift_y in y; half a spacing stays free next to every wall

@@ -60,6 +60,11 @@ class ImpactScene:
         mu0 of the pluviation [-].
     fall_height : float
         Fall of the pluviation's rain [m].
+    rain_stiffness : float
+        The contacts' stiffness while the pluviation's grains rain, a fraction of the
+        law's, in (0, 1] [-]: 0.25 makes the stratum in 0.6 of the steps, a little denser
+        (e 0.003 lower at the paper's scale: :class:`~rockimpact.generate.Pluviation`,
+        docs/strata.rst); 1 (the default) makes the strata of before.
     farfield : str
         A registered far-field backend (:func:`~rockimpact.farfield.far_field_names`):
         "fe" (scikit-fem elements), "fd" (FLAC-style zones), "rigid" (fixed walls), or a
@@ -128,6 +133,7 @@ class ImpactScene:
     restitution: float = 1.0
     deposition_friction: float = 0.0
     fall_height: float = 0.2
+    rain_stiffness: float = 1.0
     farfield: str = "fe"
     thickness: float = paper.FARFIELD_THICKNESS
     element_size: float = paper.ELEMENT_SIZE
@@ -166,6 +172,9 @@ class ImpactScene:
             raise ParameterError(f"theta0 must lie in [0, pi/2) [rad] (here, in Python, radians; "
                                  f"scene files and --theta take degrees), got {self.theta0:g} "
                                  "[rad]")
+        if self.rain_stiffness > 1.0:
+            raise ParameterError(f"rain_stiffness must lie in (0, 1] (a fraction of the "
+                                 f"contacts' stiffness), got {self.rain_stiffness:g} [-]")
         if not 0.0 < self.safety <= 1.0:
             raise ParameterError(f"safety must lie in (0, 1] (a fraction of the critical time "
                                  f"step), got {self.safety:g} [-]")
@@ -260,11 +269,13 @@ class ImpactScene:
         """The values that define the scene (SI): every key, less the law's keys of a linear
         scene and the crushing keys of grains that do not break, so that the keys added for
         Hertzian and crushable grains leave the runs of the others under their names (and
-        ``field_every`` of a run that records no velocity field)."""
+        ``field_every`` of a run that records no velocity field, ``rain_stiffness`` of a
+        stratum rained at full stiffness)."""
         values = asdict(self)
         unused = [] if self.contact == "hertz" else ["contact", *HERTZ_KEYS]
         unused += [] if self.crushable else ["crushable", *CRUSHING_KEYS]
         unused += [] if self.field_every else ["field_every"]
+        unused += [] if self.rain_stiffness < 1.0 else ["rain_stiffness"]
         return {k: v for k, v in values.items() if k not in unused}
 
     # ------------------------------------------------------------ components
@@ -276,7 +287,8 @@ class ImpactScene:
         return Pluviation(PSD(self.d50, self.cu), (self.dem_width, self.dem_width, self.dem_depth),
                           friction=self.deposition_friction, fall_height=self.fall_height,
                           kn_over_d=self.kn_over_d, kt_ratio=self.kt_ratio,
-                          density=self.grain_density, **hertz)
+                          density=self.grain_density, rain_stiffness=self.rain_stiffness,
+                          **hertz)
 
     @property
     def grain_young(self) -> float:
@@ -311,12 +323,12 @@ UNITS = {
     "height": "m", "theta0": "rad", "block_radius": "m", "block_mass": "kg", "dem_width": "m",
     "dem_depth": "m", "d50": "m", "cu": "-", "grain_density": "kg/m3", "kn_over_d": "Pa",
     "kt_ratio": "-", "friction": "-", "restitution": "-", "deposition_friction": "-",
-    "fall_height": "m", "farfield": "", "thickness": "m", "element_size": "m", "young": "Pa",
-    "poisson": "-", "farfield_density": "kg/m3", "k0": "-", "impedance": "", "subcycle": "-",
-    "safety": "-", "equilibrium_time": "s", "max_time": "s", "sample_every": "steps",
-    "seed": "-", "contact": "", "grain_shear_modulus": "Pa", "grain_poisson": "-",
-    "crushable": "-", "sigma_lim0": "Pa", "strength_d0": "m", "size_exp": "-",
-    "strength_cv": "-", "comminution_limit": "m", "field_every": "s",
+    "fall_height": "m", "rain_stiffness": "-", "farfield": "", "thickness": "m",
+    "element_size": "m", "young": "Pa", "poisson": "-", "farfield_density": "kg/m3", "k0": "-",
+    "impedance": "", "subcycle": "-", "safety": "-", "equilibrium_time": "s", "max_time": "s",
+    "sample_every": "steps", "seed": "-", "contact": "", "grain_shear_modulus": "Pa",
+    "grain_poisson": "-", "crushable": "-", "sigma_lim0": "Pa", "strength_d0": "m",
+    "size_exp": "-", "strength_cv": "-", "comminution_limit": "m", "field_every": "s",
 }
 #: The grains' contact laws, and the keys only Hertz-Mindlin reads
 CONTACTS = ("linear", "hertz")
@@ -329,9 +341,10 @@ KINDS = {"float": float, "int": int, "str": str}
 NONNEGATIVE = ("friction", "deposition_friction", "fall_height", "equilibrium_time", "seed",
                "size_exp", "strength_cv", "field_every")
 POSITIVE = ("height", "block_radius", "block_mass", "dem_width", "dem_depth", "d50",
-            "grain_density", "kn_over_d", "kt_ratio", "thickness", "element_size", "young",
-            "farfield_density", "k0", "subcycle", "safety", "max_time", "sample_every",
-            "grain_shear_modulus", "sigma_lim0", "strength_d0", "comminution_limit")
+            "grain_density", "kn_over_d", "kt_ratio", "rain_stiffness", "thickness",
+            "element_size", "young", "farfield_density", "k0", "subcycle", "safety",
+            "max_time", "sample_every", "grain_shear_modulus", "sigma_lim0", "strength_d0",
+            "comminution_limit")
 
 
 def check_theta0_degrees(name: str, degrees: float) -> None:
