@@ -79,7 +79,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--paper", action="store_true", help="add the 4 m cube (minutes)")
     ap.add_argument("--spread", type=int, default=0, metavar="N",
-                    help="seeds 1..N of the demo box, by both procedures")
+                    help="seeds 1..N of the demo box, by each procedure")
     ap.add_argument("--reference", action="store_true",
                     help="time the reference procedure in the rows too")
     ap.add_argument("--soft", type=float, default=None, metavar="S",

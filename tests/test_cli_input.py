@@ -27,7 +27,7 @@ BAD = [  # (arguments, what the message says); {tmp} is a fresh folder, {file} a
     (["stratum", "--size", "1", "1", "1", "--seed", "-1"], "--seed must be a whole number >= 0, got -1"),
     (["stratum", "--size", "1", "1", "1", "--mu0", "-0.2"], "--mu0 must be non-negative"),
     (["stratum", "--size", "1", "1", "1", "--rain-stiffness", "2"],
-     "rain_stiffness must lie in [0.0, 1.0], got 2 [-]"),
+     "--rain-stiffness must lie in (0, 1] (a fraction of the law's stiffness), got 2 [-]"),
 ]
 
 

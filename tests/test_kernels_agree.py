@@ -43,10 +43,12 @@ DT = 2e-4
 
 
 @pytest.mark.parametrize("law", [LinearCoulomb(kn_over_d=90e6, friction=0.3, restitution=0.6),
+                                 LinearCoulomb(kn_over_d=90e6, friction=0.3),
                                  HertzMindlin(young=1e8, poisson=0.3, friction=0.3, restitution=0.7)])
 def test_pair_and_gather_kernels_agree(law):
     """Dense random overlaps with spin and old springs (slip and stick), and pairs about to
-    touch: same forces, torques, springs and energies."""
+    touch; a plane with old springs on grains touching it and apart from it: same forces,
+    torques, springs (the planes' too) and energies."""
     rng = np.random.default_rng(2)
     n = 300
     pos = rng.random((n, 3)) * 0.5
@@ -58,6 +60,9 @@ def test_pair_and_gather_kernels_agree(law):
     # half the pairs carry a spring (as after a rebuild), the rest none
     shear0 = rng.normal(size=(partners.size, 3)) * 1e-4 * (rng.random((partners.size, 1)) < 0.5)
     P = law.kernel_parameters("grain")
+    plane_shear0 = rng.normal(size=(n, 1, 3)) * 1e-4 * (rng.random((n, 1, 1)) < 0.5)
+    assert np.any((pos[:, 2] < radius) & (plane_shear0[:, 0, 0] != 0))  # touching, sprung
+    assert np.any((pos[:, 2] > radius) & (plane_shear0[:, 0, 0] != 0))  # apart, sprung
     out = []
     for k, f in ((kernels, kernels.for_law(law)), (reference, reference.for_law(law))):
         shear, pf = shear0.copy(), np.zeros((partners.size, 6))
@@ -67,22 +72,24 @@ def test_pair_and_gather_kernels_agree(law):
                           force, torque, P, DT, True, True, True, vel_p, law.has_dashpots(),
                           law.damps_near_touch())
         t_offsets, t_pairs = k.transpose_pairs(offsets, partners)
-        v, w = vel.copy(), omega.copy()
+        v, w, plane_shear = vel.copy(), omega.copy(), plane_shear0.copy()
         pn = np.array([[0.0, 0, 0]])
         e2 = f.gather_kick(v, w, pos, radius, mass, 1 / mass, 1 / (0.4 * mass * radius**2),
-                           np.zeros(n, np.uint8), force, torque, t_offsets, t_pairs, pf, pn, np.array([[0.0, 0, 1]]), np.zeros((n, 1, 3)),
+                           np.zeros(n, np.uint8), force, torque, t_offsets, t_pairs, pf, pn,
+                           np.array([[0.0, 0, 1]]), plane_shear,
                            law.kernel_parameters("rigid"), np.zeros((1, 3)), np.zeros((1, 3)),
                            False, np.array([0, 0, -9.81]), DT, True, vel_p,
                            law.has_dashpots(), law.damps_near_touch())
-        out.append((shear, pf, force, torque, v, w, e, e2, active))
+        out.append((shear, pf, force, torque, v, w, e, e2, active, plane_shear))
     # a linear dashpot also acts on pairs within |v_n| dt/2 of touching (active = 2)
     assert (2 in out[0][8]) == law.damps_near_touch()
     assert np.array_equal(out[0][8], out[1][8])
-    for x, y in zip(out[0][:6], out[1][:6]):
+    for x, y in zip(out[0][:6] + out[0][9:], out[1][:6] + out[1][9:]):
         assert np.allclose(x, y, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(y).max()))
     assert np.allclose(out[0][6], out[1][6], rtol=1e-9)
     assert np.allclose(out[0][7], out[1][7], rtol=1e-9)
     assert out[0][6][0] != 0.0  # some contacts slipped (the random springs are over the cap)
+    assert not out[0][9][pos[:, 2] > radius].any()  # a plane's spring is reset once apart
 
 
 def _random_grains(rng, n):

@@ -137,29 +137,29 @@ def test_a_pluviation_is_reproduced_bit_for_bit_whatever_the_thread_count(small_
 
 
 def test_the_hoppers_waiting_grains_enter_the_simulation_before_their_release(monkeypatch):
-    """The lattice's upper layers wait outside the simulation: after every release test no
-    queued grain is due (its bottom below the release height), the grains in the simulation
-    and in the queue are all the grains at every test, and the queue is emptied."""
+    """The lattice's upper layers wait outside the simulation: at every release test, before
+    the queue's grains are admitted, none of them is due yet (its bottom above the release
+    height), the grains in the simulation and in the queue are all the grains, and the
+    queue is emptied."""
     from rockimpact.generate import pluviation as pl
 
     counts, margins = [], []
-    apply = pl._Hopper.apply
+    admit = pl._Hopper._admit
 
-    def checked(hopper, sim):
-        apply(hopper, sim)
-        queued = len(hopper.queue)
-        counts.append(len(sim.particles) + queued)
-        if queued:
-            margins.append(hopper.queued_bottoms(sim.time).min()
-                           - hopper.release_height(sim.particles))
+    def checked(hopper, sim, release_height):
+        if len(hopper.queue):
+            margins.append(hopper.queued_bottoms(sim.time).min() - release_height)
+        admit(hopper, sim, release_height)
+        counts.append((len(sim.particles) + len(hopper.queue), len(hopper.queue)))
 
-    monkeypatch.setattr(pl._Hopper, "apply", checked)
+    monkeypatch.setattr(pl._Hopper, "_admit", checked)
     plu = pl.Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), rain_stiffness=0.25)
     plu.generate(seed=2)
     n = len(plu.psd.sample_volume(1.05 * 0.64 * 0.2 * 0.2 * 0.17, np.random.default_rng(2)))
     assert len(margins) > 10  # grains did wait
     assert min(margins) > 0.0
-    assert set(counts) == {n}
+    assert {total for total, _ in counts} == {n}
+    assert counts[-1][1] == 0
 
 
 def _stiffened_column(n, doubling):
@@ -193,6 +193,7 @@ def _stiffened_column(n, doubling):
     while lock.time is None:
         sim.run(until=At(step=sim.step + 10))
         kinetic = max(kinetic, sim.energy().kinetic)
+        assert sim.time < start + 20.0, "the lock never fired"
     return sim, lock, start, kinetic / elastic, doubling
 
 
@@ -222,8 +223,9 @@ def test_a_soft_rain_takes_fewer_steps_and_ends_at_the_laws_stiffness():
     """At a quarter of the stiffness the rain's step is twice as long: a frictionless rain
     (the paper's dense stratum) takes under 0.8 of the steps at full stiffness, the
     contacts reach the law's stiffness before the friction is raised, and the void ratio
-    is the full-stiffness one's within 0.02 (one seed of a small box); the full-stiffness
-    rain keeps the cache key of algorithm 4's packings."""
+    is the full-stiffness one's within 0.02 (one seed of a small box), and the run never
+    ends before the contacts are stiff again; the full-stiffness rain keeps the cache key
+    of algorithm 4's packings."""
     from rockimpact.generate.pluviation import Pluviation
 
     full = Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17))
@@ -235,6 +237,9 @@ def test_a_soft_rain_takes_fewer_steps_and_ends_at_the_laws_stiffness():
     assert gentle.stiff_time < gentle.lock_time < gentle.settling_time
     assert hard.stiff_time <= hard.lock_time
     assert gentle.void_ratio == pytest.approx(hard.void_ratio, abs=0.02)
+    # a settling criterion met before the contacts are stiff again does not end the run
+    _, early = replace(soft, ke_tolerance=1e-2).generate(seed=4)
+    assert early.stiff_time <= early.settling_time
 
 
 def test_pluviation_refuses_bad_input_and_says_when_it_does_not_settle():
@@ -246,8 +251,9 @@ def test_pluviation_refuses_bad_input_and_says_when_it_does_not_settle():
         Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), safety=1.1)
     with pytest.raises(ParameterError, match=r"skin_ratio must be positive and finite, got 0 \[-\]"):
         Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), skin_ratio=0.0)
-    for bad in (0.0, 1.5):
-        with pytest.raises(ParameterError, match=r"rain_stiffness must .*got %g \[-\]" % bad):
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(ParameterError, match=r"rain_stiffness must lie in \(0, 1\].*got %g "
+                                                 r"\[-\]" % bad):
             Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), rain_stiffness=bad)
     with pytest.raises(SettlingError, match=r"did not settle in .* s"):
         Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), max_time=0.05).generate(seed=1)

@@ -2,7 +2,7 @@
 
     rockimpact demo [--out DIR] [--height H] [--theta DEG] [--json]
     rockimpact stratum --size LX LY LZ --d50 D --cu CU [--mu0 MU | --dr DR] [--fall-height H]
-                       [--rain-stiffness S] [--seed S] [--json] [--out FILE]
+                       [--rain-stiffness F] [--seed S] [--json] [--out FILE]
     rockimpact bimpam [--height H | --speed V0] [--theta DEG] [--slope DEG] [--mass M]
                       [--radius R] [--aspect A] [--spin W] [--set NAME=VALUE ...]
                       [--option NAME=VALUE ...] [--json] [--out FILE]
@@ -316,6 +316,9 @@ def _stratum(args) -> int:
         check_nonnegative("--mu0", args.mu0, "-")
     if args.seed < 0:
         raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed} [-]")
+    if not 0.0 < args.rain_stiffness <= 1.0:
+        raise ParameterError(f"--rain-stiffness must lie in (0, 1] (a fraction of the law's "
+                             f"stiffness), got {args.rain_stiffness:g} [-]")
     plu = Pluviation(PSD(args.d50, args.cu), tuple(args.size), friction=args.mu0 or 0.0,
                      fall_height=args.fall_height, rain_stiffness=args.rain_stiffness)
     bounds = None
@@ -511,7 +514,7 @@ def main(argv=None) -> int:
     st.add_argument("--cu", type=float, default=constants.CU, help="D60/D10 [-]")
     st.add_argument("--mu0", type=float, default=None, help="deposition friction [-] (0)")
     st.add_argument("--fall-height", type=float, default=0.2, help="fall of the rain [m]")
-    st.add_argument("--rain-stiffness", type=float, default=1.0,
+    st.add_argument("--rain-stiffness", type=float, default=1.0, metavar="F",
                     help="the contacts' stiffness while the grains rain, a fraction of the "
                     "law's [-] (1; 0.25 takes 0.6 of the steps and packs a little denser: "
                     "docs, strata)")

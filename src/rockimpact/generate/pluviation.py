@@ -46,8 +46,7 @@ from .. import constants
 from ..dem.checks import time_step_limits
 from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
-from ..errors import (ParameterError, RockImpactError, check_nonnegative, check_positive,
-                      check_range)
+from ..errors import ParameterError, RockImpactError, check_nonnegative, check_positive
 from ..measure.sphere import measure_sphere
 from ..roles import Generator, Operation
 from ..simulation import Simulation
@@ -109,7 +108,8 @@ class _Hopper(Operation):
         # a queued grain enters when its bottom is within `enter` of the release height,
         # and every grain within `batch` enters with it: a list rebuild every few layers
         self.enter, self.batch = 2.0 * layer_height, 5.0 * layer_height
-        self.queue = None
+        self.queue = None  # a ParticleState, at its positions at queue_time [s]
+        self.queue_time = 0.0
         self.done = False
 
     def hold_back(self, sim) -> None:
@@ -166,12 +166,16 @@ class _Hopper(Operation):
 
 def doubling_time(height: float, law, particles) -> float:
     """How long the stiffening after the rain takes to double the contacts' stiffness [s]:
-    20 times the time a wave takes to cross the deposit's ``height`` [m], the wave's speed
-    estimated as d_min / t_c (a chain of the smallest grains, t_c the ``law``'s critical
-    step, :func:`~rockimpact.dem.checks.time_step_limits`): the deposit's long waves must
-    follow. A frictionless column of 20 grains stiffened from a quarter took a kinetic
-    energy of 1.1 % of the elastic energy it held at this rate, 3.2 % at twice it and 10 %
-    at four times (tests/test_strata.py)."""
+    20 h t_c / d_min, ``height`` h [m], t_c the ``law``'s critical step
+    (:func:`~rockimpact.dem.checks.time_step_limits`) and d_min the smallest grain: 20 times
+    the crossing of h at the speed d_min / t_c, the deposit's long waves must follow. An
+    empirical rule, set for the linear law: the P waves of a linear stratum are slower
+    (95 m/s at a quarter of the paper's stiffness against d_min / t_c = 221 m/s), so this is
+    about 9 of their crossings (0.14 s on the demo's box). A frictionless column of 20
+    grains stiffened from a quarter took a kinetic energy of 1.1 % of the elastic energy
+    it held at this rate, 3.2 % at twice it and 10 % at four times (tests/test_strata.py).
+    Not measured for Hertz-Mindlin grains, whose d_min / t_c is higher against their P
+    waves (the stiffening relatively faster)."""
     t_c = min(time_step_limits(law, particles).values())
     return 20.0 * height * t_c / (2.0 * float(particles.radius.min()))
 
@@ -187,6 +191,7 @@ class _Lock(Operation):
     EVERY = 50  #: steps between two applications
 
     def __init__(self, hopper, level, friction, law_at, stiffness, safety, doubling_time):
+        # stiffness: the contacts' now, a fraction of the law's [-]; safety: of the step [-]
         self.trigger = Every(steps=self.EVERY)
         self.hopper, self.level, self.friction = hopper, level, friction
         self.law_at, self.stiffness, self.safety = law_at, stiffness, safety
@@ -262,11 +267,12 @@ class Pluviation(Generator):
         Poisson's ratio of the Hertz-Mindlin grains [-].
     rain_stiffness : float
         The contacts' stiffness while the grains rain, as a fraction of the law's (K_n/D, or
-        E for Hertz-Mindlin) [-], in (0, 1]; the step grows as 1/sqrt of it, and the
-        hopper's upper layers wait in a queue. A grain landing at 2 m/s then overlaps its
-        deposit by 1 % of its diameter instead of 0.5 %. Measured (docs/strata.rst): at
-        0.25 the paper's dense stratum (mu0 = 0) takes 0.6 of the steps (the 4 m cube 12
-        minutes instead of 32-49) and comes out a little denser: within the seed-to-seed
+        E for Hertz-Mindlin), in (0, 1] [-]; the step grows as 1/sqrt of it, and the
+        hopper's upper layers wait in a queue. A grain of the linear law landing at 2 m/s
+        then overlaps its deposit by 1 % of its diameter instead of 0.5 %. Measured for the
+        linear law (docs/strata.rst): at 0.25 the paper's dense stratum (mu0 = 0) takes
+        0.57-0.61 of the steps (the 4 m cube in 12 minutes, against about 36 estimated on a
+        quiet machine) and comes out a little denser: within the seed-to-seed
         spread on the demo's box, beyond the far tighter one of the 4 m cube (e 0.003
         lower, K0 0.01 lower, coordination 0.04 higher), and a frictional rain denser still
         (mu0 = 0.3: e 0.02-0.06 lower on a small box); at 1/16, K0 and the P-wave speed left
@@ -306,10 +312,9 @@ class Pluviation(Generator):
         check_nonnegative("lock_level", self.lock_level, "-")
         check_nonnegative("lock_friction", self.lock_friction, "-")
         check_positive("skin_ratio", self.skin_ratio, "-")
-        check_range("rain_stiffness", self.rain_stiffness, 0.0, 1.0, "-")
-        if self.rain_stiffness == 0.0:
-            raise ParameterError("rain_stiffness must be > 0 (a fraction of the contacts' "
-                                 "stiffness), got 0 [-]")
+        if not 0.0 < self.rain_stiffness <= 1.0:  # NaN too
+            raise ParameterError(f"rain_stiffness must lie in (0, 1] (a fraction of the law's "
+                                 f"stiffness), got {self.rain_stiffness:g} [-]")
         if self.young is not None:
             _ = self.law()  # E and nu checked by the law, with their units
         if not 0.0 < self.safety < 1.0:
@@ -366,7 +371,10 @@ class Pluviation(Generator):
         grains in 35 s and 140,775 in 26 min on a 2-vCPU AMD EPYC in a slow hour, 2026-12-17,
         by algorithm 3; algorithm 4 took 1.35-1.43 times as long on the demo's box,
         2026-12-19; the deeper the box, the longer each grain falls); Hertz-Mindlin grains
-        take as many more steps as their critical step is shorter than the linear law's."""
+        take as many more steps as their critical step is shorter than the linear law's; a
+        soft rain takes about 0.25 + 0.75 sqrt(rain_stiffness) of the steps (the rain is
+        three quarters of them: 0.61 measured at 0.25 and 0.78 at 0.5 on the demo's box,
+        0.57-0.58 at 0.25 on the 4 m cube), each a little cheaper (the hopper's queue)."""
         lx, ly, lz = (float(v) for v in self.size)
         n = len(self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, np.random.default_rng(seed)))
         seconds = 1.38 * n * (2.5e-3 + 6e-8 * n)
@@ -375,7 +383,7 @@ class Pluviation(Generator):
             m = 4.0 / 3.0 * math.pi * r**3 * self.density
             seconds *= (self._linear_law().critical_time_step(r, m)
                         / self.law().critical_time_step(r, m))
-        return n, seconds
+        return n, seconds * (0.25 + 0.75 * math.sqrt(self.rain_stiffness))
 
     def generate(self, seed: int, progress: bool = False):
         """(ParticleState, PluviationReport) for random ``seed``."""
@@ -406,20 +414,22 @@ class Pluviation(Generator):
         threshold = self.ke_tolerance * m_g_d
 
         def settled(s):
-            if not hopper.done or s.step % 50:
+            if not hopper.done or lock.stiffness < 1.0 or s.step % 50:
                 return False
             v2 = np.sum(s.particles.velocity**2, axis=1)
             return 0.5 * float(np.mean(s.particles.mass * v2)) < threshold
 
-        sim.run(until=When(settled), max_steps=int(self.max_time / sim.dt),
+        # max_time as a time: a soft rain's step changes as its contacts stiffen
+        sim.run(until=When(lambda s: settled(s) or s.time >= self.max_time),
                 progress="pluviation" if progress else False)
         p = sim.particles
         ke = 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1)))
-        if not hopper.done or ke >= threshold:
+        if not hopper.done or lock.stiffness < 1.0 or ke >= threshold:
             raise SettlingError(
                 f"the packing did not settle in {sim.time:.3g} s (max_time): mean kinetic energy "
                 f"per grain {ke:.3g} J against the criterion {threshold:.3g} J"
-                + ("" if hopper.done else "; grains were still in the hopper"))
+                + ("" if hopper.done else "; grains were still in the hopper")
+                + ("" if lock.stiffness >= 1.0 else "; the contacts were still being stiffened"))
         settling_time = sim.time
         keep = p.position[:, 2] + p.radius <= lz
         packing = ParticleState.spheres(p.position[keep], p.radius[keep], self.density,

@@ -207,7 +207,7 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
                 plane_shear[i, w, 1] = 0.0
                 plane_shear[i, w, 2] = 0.0
                 # unless about to touch or just apart: then the dashpot's impulse alone
-                if delta + abs(un) * h <= 0.0:
+                if not delta + abs(un) * h > 0.0:
                     continue
             a = ri - 0.5 * delta
             if rotate and touching:
