@@ -479,3 +479,30 @@ def test_a_scenes_rain_stiffness_reaches_its_pluviation_and_its_run_key_only_whe
     for bad in (0.0, 1.5):
         with pytest.raises(ParameterError, match=r"rain_stiffness must .*got %g \[-\]" % bad):
             ImpactScene(rain_stiffness=bad)
+
+
+@pytest.mark.parametrize("grains", [{}, {"young": 25e9, "poisson": 0.25}],
+                         ids=["linear", "hertz-mindlin"])
+def test_a_soft_rain_locks_the_friction_on_the_laws_own_stiffness(grains, monkeypatch):
+    """Linear and Hertz-Mindlin grains: when the friction is raised, the contacts are the
+    deposition law's own (K_n/D or E, not the rain's fraction), and the step is the one
+    that law sets."""
+    from rockimpact.dem.checks import time_step_limits
+    from rockimpact.generate import pluviation as pl
+
+    locked = []
+    apply = pl._Lock.apply
+
+    def watched(lock, sim):
+        apply(lock, sim)
+        if lock.time is not None and not locked:
+            limits = time_step_limits(sim.law, sim.particles)
+            locked.append((sim.law, sim.dt, min(limits.values())))
+
+    monkeypatch.setattr(pl._Lock, "apply", watched)
+    plu = pl.Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), rain_stiffness=0.25, **grains)
+    _, report = plu.generate(seed=4)
+    (law, dt, critical), = locked
+    assert law == plu.law().replace(friction=plu.lock_friction)
+    assert dt == pytest.approx(plu.safety * critical)
+    assert report.stiff_time <= report.lock_time
