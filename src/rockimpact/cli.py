@@ -307,7 +307,7 @@ def _stratum(args) -> int:
 
     import time
 
-    from .errors import check_nonnegative
+    from .errors import check_fraction, check_nonnegative
 
     start = time.perf_counter()
     if args.dr is not None and args.mu0 is not None:
@@ -316,9 +316,7 @@ def _stratum(args) -> int:
         check_nonnegative("--mu0", args.mu0, "-")
     if args.seed < 0:
         raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed} [-]")
-    if not 0.0 < args.rain_stiffness <= 1.0:
-        raise ParameterError(f"--rain-stiffness must lie in (0, 1] (a fraction of the law's "
-                             f"stiffness), got {args.rain_stiffness:g} [-]")
+    check_fraction("--rain-stiffness", args.rain_stiffness, "the law's stiffness")
     plu = Pluviation(PSD(args.d50, args.cu), tuple(args.size), friction=args.mu0 or 0.0,
                      fall_height=args.fall_height, rain_stiffness=args.rain_stiffness)
     bounds = None

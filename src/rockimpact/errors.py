@@ -53,6 +53,14 @@ def check_nonnegative(name: str, value, unit: str) -> None:
         raise ParameterError(f"{name} must be non-negative and finite, got {v:g} [{unit}]")
 
 
+def check_fraction(name: str, value, of: str) -> None:
+    """Raise :class:`ParameterError` unless 0 < ``value`` <= 1 (NaN refused): a fraction
+    ``of`` something, in words (e.g. "the critical time step") [-]."""
+    v = float(value)
+    if not 0.0 < v <= 1.0:
+        raise ParameterError(f"{name} must lie in (0, 1] (a fraction of {of}), got {v:g} [-]")
+
+
 def check_range(name: str, value, lo: float, hi: float, unit: str, closed: bool = True) -> None:
     """Raise :class:`ParameterError` unless lo <= value <= hi (or lo < value < hi)."""
     v = float(value)

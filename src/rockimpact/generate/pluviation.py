@@ -19,8 +19,8 @@ stratum; e_max/e_min from series of pluviations varying the fall height and mu0)
    longer); the run ends when the mean kinetic energy per grain falls below
    ``ke_tolerance`` m_mean g D50 (the settling criterion) or fails after ``max_time``;
 4. once every grain is released, a soft rain's contacts are stiffened to the law's own
-   stiffness, doubling in 20 times the time a wave takes to cross the box's height, in
-   steps of 50 time steps (nearly quasi-static: stiffened at once, the shaken frictionless
+   stiffness, doubling every 20 h t_c / d_min (:func:`doubling_time`), in steps of 50
+   time steps (nearly quasi-static: stiffened at once, the shaken frictionless
    deposit lost coordination and K0 beyond the seed-to-seed spread); once the mean kinetic
    energy per grain is then below ``lock_level`` m_mean g D50 (the rain has landed), the
    friction is raised to ``lock_friction``: a frictionless deposit has no angle of repose,
@@ -46,7 +46,8 @@ from .. import constants
 from ..dem.checks import time_step_limits
 from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
-from ..errors import ParameterError, RockImpactError, check_nonnegative, check_positive
+from ..errors import (ParameterError, RockImpactError, check_fraction, check_nonnegative,
+                      check_positive)
 from ..measure.sphere import measure_sphere
 from ..roles import Generator, Operation
 from ..simulation import Simulation
@@ -121,6 +122,10 @@ class _Hopper(Operation):
         self.queue_time = sim.time
         sim.replace_grains(~wait, p.subset(np.zeros(0, dtype=np.int64)))
 
+    def queued(self) -> int:
+        """How many grains wait in the queue [-]."""
+        return 0 if self.queue is None else len(self.queue)
+
     def queued_bottoms(self, time: float) -> np.ndarray:
         """Heights of the queued grains' bottoms at ``time`` [m]."""
         q = self.queue
@@ -138,9 +143,9 @@ class _Hopper(Operation):
     def _admit(self, sim, release_height: float) -> None:
         """Queued grains in the simulation, if the lowest is within ``enter`` of
         ``release_height`` [m]: all those within ``batch`` of it, at their place now."""
-        q = self.queue
-        if q is None or len(q) == 0:
+        if not self.queued():
             return
+        q = self.queue
         bottom = self.queued_bottoms(sim.time)
         if bottom.min() > release_height + self.enter:
             return
@@ -153,7 +158,7 @@ class _Hopper(Operation):
     def apply(self, sim) -> None:
         p = sim.particles
         frozen = (p.flags & FIXED) != 0
-        if not frozen.any() and (self.queue is None or len(self.queue) == 0):
+        if not frozen.any() and not self.queued():
             self.done = True
             return
         height = self.release_height(p)
@@ -312,9 +317,7 @@ class Pluviation(Generator):
         check_nonnegative("lock_level", self.lock_level, "-")
         check_nonnegative("lock_friction", self.lock_friction, "-")
         check_positive("skin_ratio", self.skin_ratio, "-")
-        if not 0.0 < self.rain_stiffness <= 1.0:  # NaN too
-            raise ParameterError(f"rain_stiffness must lie in (0, 1] (a fraction of the law's "
-                                 f"stiffness), got {self.rain_stiffness:g} [-]")
+        check_fraction("rain_stiffness", self.rain_stiffness, "the law's stiffness")
         if self.young is not None:
             _ = self.law()  # E and nu checked by the law, with their units
         if not 0.0 < self.safety < 1.0:

@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import ParameterError, RockImpactError, TimeStepError, check_positive
+from ...errors import (ParameterError, RockImpactError, TimeStepError, check_fraction,
+                       check_positive)
 from ...flags import FIXED
 from ...roles import Operation
 from ...state import ParticleState
@@ -176,9 +177,8 @@ class Breakage(Operation):
         self._lost = 1.0 - self.kept * (1.0 - SHRINK) ** 3  # of a parent's mass, to the fines
         self.capacity = None if capacity is None else int(capacity)
         self.seed = int(seed)
-        if safety is not None and not 0.0 < safety <= 1.0:
-            raise ParameterError(f"safety must lie in (0, 1] (a fraction of the critical time "
-                                 f"step), got {safety:g} [-]")
+        if safety is not None:
+            check_fraction("safety", safety, "the critical time step")
         self.safety = safety
         self.trigger = trigger
         self.log = BreakageLog()

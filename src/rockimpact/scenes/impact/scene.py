@@ -19,7 +19,7 @@ import numpy as np
 
 from ... import constants as paper
 from ...dem.laws import HertzMindlin, LinearCoulomb
-from ...errors import ParameterError, check_nonnegative, check_positive
+from ...errors import ParameterError, check_fraction, check_nonnegative, check_positive
 from ...farfield.backends import far_field_backend
 from ...farfield.mesh import check_far_field_geometry
 from ...materials import ElasticMaterial
@@ -172,12 +172,8 @@ class ImpactScene:
             raise ParameterError(f"theta0 must lie in [0, pi/2) [rad] (here, in Python, radians; "
                                  f"scene files and --theta take degrees), got {self.theta0:g} "
                                  "[rad]")
-        if self.rain_stiffness > 1.0:
-            raise ParameterError(f"rain_stiffness must lie in (0, 1] (a fraction of the "
-                                 f"contacts' stiffness), got {self.rain_stiffness:g} [-]")
-        if not 0.0 < self.safety <= 1.0:
-            raise ParameterError(f"safety must lie in (0, 1] (a fraction of the critical time "
-                                 f"step), got {self.safety:g} [-]")
+        check_fraction("rain_stiffness", self.rain_stiffness, "the law's stiffness")
+        check_fraction("safety", self.safety, "the critical time step")
         if self.contact not in CONTACTS:
             raise ParameterError(f"contact must be one of {list(CONTACTS)}, got {self.contact!r}")
         if self.crushable not in (0, 1):
