@@ -512,12 +512,7 @@ class Simulation:
     # ------------------------------------------------------------------ measures
     def snapshot(self) -> Snapshot:
         """Read-only views of the state now."""
-        block = None
-        if self.block is not None:
-            b = self.block
-            block = BlockState(b.position.copy(), b.velocity.copy(), b.radius, b.mass, b.inertia,
-                               b.angular_velocity.copy(), b.rotation.copy(), b.force.copy(),
-                               b.torque.copy())
+        block = None if self.block is None else self.block.copy()
         far = None
         if self.farfield is not None:
             ff = self.farfield

@@ -98,7 +98,7 @@ class NeighbourList:
         order, cell_start = k.cell_sort(particles.position, grid.lo, grid.inv_cell, grid.dims)
         particles.permute(order)
         if contacts.plane_shear.shape[0] == len(particles):
-            contacts.plane_shear[...] = contacts.plane_shear[order]
+            contacts.plane_shear[...] = np.take(contacts.plane_shear, order, axis=0)
         pos, radius, ids = particles.position, particles.radius, particles.ids
 
         offsets, partners = k.build_pairs(pos, radius, cell_start, grid.lo, grid.inv_cell,
@@ -140,7 +140,11 @@ class NeighbourList:
         ids = particles.ids
         if old is None:
             old = (ids[contacts.block_grains], contacts.block_shear)
-        d2 = np.sum((particles.position - block.position) ** 2, axis=1)
+        # column by column: NumPy's reduction over the short axis of (n, 3) is several
+        # times slower, and sums the three squares in the same order
+        pos, centre = particles.position, block.position
+        d2 = ((pos[:, 0] - centre[0]) ** 2 + (pos[:, 1] - centre[1]) ** 2
+              + (pos[:, 2] - centre[2]) ** 2)
         reach = block.radius + particles.radius + self.block_skin
         grains = np.flatnonzero(d2 < reach**2).astype(np.int64)
         contacts.block_grains = grains

@@ -26,7 +26,7 @@ __all__ = ["COPLANAR", "ContactKernels", "build_pairs", "carry_pair_history", "c
 
 #: The force kernels and whether each runs its loop in parallel.
 FORCE_KERNELS = {"pair_forces": True, "gather_kick": True, "block_forces": True,
-                 "facet_forces": False, "pair_elastic_energy": True,
+                 "facet_forces": True, "pair_elastic_energy": True,
                  "facet_elastic_energy": False}
 
 

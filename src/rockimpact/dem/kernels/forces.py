@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import prange
 
 from ...flags import FIXED, NO_ROTATION
@@ -361,17 +362,17 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
     the grains receive equals the power the vertices deliver. A shared edge or vertex is
     one contact, and a grain sliding across an edge keeps its spring. The dashpot reads the
     grains' predicted velocities ``vel_p`` (if ``predicted``) against the wall's (it damps
-    from the first
-    overlap: no contacts about to touch here). Serial: several grains load one vertex. Returns (friction, damping) energy of the step [J] and the
-    wall's power on the grains [W].
+    from the first overlap: no contacts about to touch here). The contacts' forces in
+    parallel (each writes its own row), then summed onto grains and vertices in candidate
+    order, serially (several contacts load one grain or vertex). Returns (friction,
+    damping) energy of the step [J] and the wall's power on the grains [W].
     """
     n_c = cand_grain.shape[0]
     bary, q, touch = facet_contacts(pos, radius, cand_grain, cand_facet, vertices, triangles)
     _hand_over(cand_grain, cand_facet, triangles, touch, shear)
-    e_fric = 0.0
-    e_damp = 0.0
-    power = 0.0
-    for c in range(n_c):
+    # per contact: force (3), torque on the grain (3), wall velocity (3), friction, damping
+    out = np.zeros((n_c, 11))
+    for c in prange(n_c):
         if not touch[c]:
             continue
         i = cand_grain[c]
@@ -401,20 +402,31 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
         shear[c, 0] = sx
         shear[c, 1] = sy
         shear[c, 2] = sz
-        ext_force[i, 0] += fx
-        ext_force[i, 1] += fy
-        ext_force[i, 2] += fz
-        ext_torque[i, 0] += ai * (ny * fz - nz * fy)
-        ext_torque[i, 1] += ai * (nz * fx - nx * fz)
-        ext_torque[i, 2] += ai * (nx * fy - ny * fx)
+        out[c, 0], out[c, 1], out[c, 2] = fx, fy, fz
+        out[c, 3] = ai * (ny * fz - nz * fy)
+        out[c, 4] = ai * (nz * fx - nx * fz)
+        out[c, 5] = ai * (nx * fy - ny * fx)
+        out[c, 6], out[c, 7], out[c, 8] = wvx, wvy, wvz
+        out[c, 9], out[c, 10] = ef, ed
+    e_fric = 0.0
+    e_damp = 0.0
+    power = 0.0
+    for c in range(n_c):
+        if not touch[c]:
+            continue
+        i = cand_grain[c]
+        t = cand_facet[c]
+        a, b, cc = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         for k in range(3):
-            fk = fx if k == 0 else (fy if k == 1 else fz)
-            vertex_force[a, k] -= u * fk
-            vertex_force[b, k] -= v * fk
-            vertex_force[cc, k] -= w * fk
-        power += fx * wvx + fy * wvy + fz * wvz
-        e_fric += ef
-        e_damp += ed
+            fk = out[c, k]
+            ext_force[i, k] += fk
+            ext_torque[i, k] += out[c, 3 + k]
+            vertex_force[a, k] -= bary[c, 0] * fk
+            vertex_force[b, k] -= bary[c, 1] * fk
+            vertex_force[cc, k] -= bary[c, 2] * fk
+        power += out[c, 0] * out[c, 6] + out[c, 1] * out[c, 7] + out[c, 2] * out[c, 8]
+        e_fric += out[c, 9]
+        e_damp += out[c, 10]
     return e_fric, e_damp, power
 
 

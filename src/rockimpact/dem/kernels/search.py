@@ -149,14 +149,15 @@ def transpose_pairs(offsets, partners):
     return group_by_key(partners, offsets.shape[0] - 1)
 
 
-@kernel()
+@kernel(parallel=True)
 def _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles, skin,
-                r_max, out_grain, out_facet, fill):
+                r_max, counts, out_grain, out_facet, fill):
+    """Per triangle, in parallel: count its candidates into ``counts`` (not ``fill``), or
+    write them from ``counts[t]`` on (``fill``: the counts' running sum)."""
     nx, ny = dims[0], dims[1]
-    count = 0
-    for t in range(triangles.shape[0]):
+    reach = r_max + skin
+    for t in prange(triangles.shape[0]):
         a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        reach = r_max + skin
         lo_c = np.empty(3, dtype=np.int64)
         hi_c = np.empty(3, dtype=np.int64)
         for k in range(3):
@@ -164,11 +165,28 @@ def _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles
             vmax = max(vertices[a, k], vertices[b, k], vertices[c, k]) + reach
             lo_c[k] = _cell_coords(vmin, lo[k], inv_cell, dims[k])
             hi_c[k] = _cell_coords(vmax, lo[k], inv_cell, dims[k])
+        # the triangle's unit normal: a grain farther from its plane than r + skin is
+        # farther from the triangle too (the closest point's test, 3 times the work, is
+        # then skipped; the margin keeps round-off from dropping a candidate it keeps)
+        ux, uy, uz = (vertices[b, 0] - vertices[a, 0], vertices[b, 1] - vertices[a, 1],
+                      vertices[b, 2] - vertices[a, 2])
+        vx, vy, vz = (vertices[c, 0] - vertices[a, 0], vertices[c, 1] - vertices[a, 1],
+                      vertices[c, 2] - vertices[a, 2])
+        nxx, nyy, nzz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        norm = (nxx * nxx + nyy * nyy + nzz * nzz) ** 0.5
+        if norm > 0.0:
+            nxx, nyy, nzz = nxx / norm, nyy / norm, nzz / norm
+        count = counts[t] if fill else 0
         for cz in range(lo_c[2], hi_c[2] + 1):
             for cy in range(lo_c[1], hi_c[1] + 1):
                 for cx in range(lo_c[0], hi_c[0] + 1):
                     cell = (cz * ny + cy) * nx + cx
                     for i in range(cell_start[cell], cell_start[cell + 1]):
+                        cut = radius[i] + skin
+                        h = ((pos[i, 0] - vertices[a, 0]) * nxx + (pos[i, 1] - vertices[a, 1])
+                             * nyy + (pos[i, 2] - vertices[a, 2]) * nzz)
+                        if norm > 0.0 and abs(h) > cut * (1.0 + 1e-9) + 1e-12:
+                            continue
                         u, v, w = closest_on_triangle(
                             pos[i, 0], pos[i, 1], pos[i, 2], vertices[a, 0], vertices[a, 1],
                             vertices[a, 2], vertices[b, 0], vertices[b, 1], vertices[b, 2],
@@ -177,24 +195,26 @@ def _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles
                         for k in range(3):
                             q = u * vertices[a, k] + v * vertices[b, k] + w * vertices[c, k]
                             d2 += (q - pos[i, k]) ** 2
-                        cut = radius[i] + skin
                         if d2 < cut * cut:
                             if fill:
                                 out_grain[count] = i
                                 out_facet[count] = t
                             count += 1
-    return count
+        if not fill:
+            counts[t] = count
 
 
 def facet_candidates(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles, skin):
     """Grain-facet pairs closer than r + skin, sorted by grain then facet."""
     r_max = float(radius.max()) if radius.size else 0.0
+    counts = np.zeros(triangles.shape[0], dtype=np.int64)
     empty = np.empty(0, dtype=np.int64)
-    count = _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles,
-                        skin, r_max, empty, empty, False)
-    grain = np.empty(count, dtype=np.int64)
-    facet = np.empty(count, dtype=np.int64)
     _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles, skin, r_max,
-                grain, facet, True)
+                counts, empty, empty, False)
+    starts = np.concatenate((np.zeros(1, dtype=np.int64), np.cumsum(counts)))
+    grain = np.empty(starts[-1], dtype=np.int64)
+    facet = np.empty(starts[-1], dtype=np.int64)
+    _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles, skin, r_max,
+                starts[:-1].copy(), grain, facet, True)
     order = np.lexsort((facet, grain))
     return grain[order], facet[order]
