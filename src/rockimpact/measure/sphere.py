@@ -106,15 +106,19 @@ def _contact_arms(particles, contacts, near, local, n_near):
     """Touching grain pairs with a grain in ``near``, as local indices (rows, cols; -1 for a
     grain not near), their arms x_c - x_i and x_c - x_j [m], the force on the row grain
     [N], and the contact count of each near grain."""
+    # np.take and np.compress pick rows of (n, k) arrays several times faster than
+    # fancy and boolean indexing, and pick the same ones
     p, c = particles, contacts
     rows, cols = c.pair_rows(), c.partners
     keep = near[rows] | near[cols]
-    rows, cols, pair_force = rows[keep], cols[keep], c.pair_force[keep]
-    branch = p.position[cols] - p.position[rows]
+    rows, cols = rows[keep], cols[keep]
+    pair_force = np.compress(keep, c.pair_force[:, 0:3], axis=0)
+    branch = np.take(p.position, cols, axis=0) - np.take(p.position, rows, axis=0)
     length = _row_norms(branch)
     touching = length < p.radius[rows] + p.radius[cols]
-    rows, cols, branch, length = rows[touching], cols[touching], branch[touching], length[touching]
-    force = pair_force[touching, 0:3]  # on the row grain
+    rows, cols, length = rows[touching], cols[touching], length[touching]
+    branch = np.compress(touching, branch, axis=0)
+    force = np.compress(touching, pair_force, axis=0)  # on the row grain
     normal = branch / length[:, None]
     delta = p.radius[rows] + p.radius[cols] - length
     arm_i = (p.radius[rows] - 0.5 * delta)[:, None] * normal  # x_c - x_i
@@ -130,16 +134,17 @@ def _in_sphere(p, grains, center, radius, rows, cols, arm_i, arm_j, force,
     """The sphere's measurement from the near ``grains`` (global rows) and their contacts
     in local indices."""
     volume = 4.0 / 3.0 * math.pi * radius**3
-    dist = np.sqrt(_squared_distances(p.position[grains], center))
+    dist = np.sqrt(_squared_distances(np.take(p.position, grains, axis=0), center))
     inside = dist < radius
     solid = float(np.sum(lens_volume(dist, radius, p.radius[grains])))
     inside_or_far = np.append(inside, False)  # index -1: a partner that is not near
     w_i, w_j = inside_or_far[rows], inside_or_far[cols]
-    s = np.einsum("ka,kb->ab", arm_i[w_i], force[w_i])
-    s += np.einsum("ka,kb->ab", arm_j[w_j], -force[w_j])
+    s = np.einsum("ka,kb->ab", np.compress(w_i, arm_i, axis=0), np.compress(w_i, force, axis=0))
+    s += np.einsum("ka,kb->ab", np.compress(w_j, arm_j, axis=0),
+                   -np.compress(w_j, force, axis=0))
     s = 0.5 * (s + s.T)
     if inside.any():
-        v = p.velocity[grains[inside]]
+        v = np.take(p.velocity, grains[inside], axis=0)
         m = p.mass[grains[inside]]
         vp = v - np.average(v, axis=0, weights=m)
         s -= np.einsum("p,pa,pb->ab", m, vp, vp)
