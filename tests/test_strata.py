@@ -423,6 +423,52 @@ def test_p_wave_speed_of_grain_columns_and_stiffness_calibration():
     assert check.speed == pytest.approx(2 * w.speed, rel=1e-2)
 
 
+def test_signal_speed_bound_is_root_two_chain_speeds_under_the_linear_law():
+    """d_min / t_c: t_c is set by the lightest grain on a wall (twice a pair's stiffness),
+    so the bound is sqrt(2) times the chain's d sqrt(k_n/m), for any grain size."""
+    from rockimpact.measure.waves import signal_speed_bound
+
+    law = LinearCoulomb(kn_over_d=90e6, friction=0.35)
+    for d in (0.06, 0.09, 0.12):
+        p = ParticleState.spheres(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+                                  [0.5 * d, 0.75 * d], 2690.0)
+        chain = d * math.sqrt(90e6 * d / p.mass[0])
+        assert signal_speed_bound(law, p) == pytest.approx(math.sqrt(2) * chain, rel=1e-12)
+
+
+def test_arrivals_ignore_what_moves_the_upper_slab_before_the_pulse_can_reach_it():
+    """The record of the 4 m soft-rain stratum (s = 0.5, seed 1) that gave 815 m/s: the
+    upper slab (2.8 m) swung up 2 ms after the lower slab's peak (1.0 m), sooner than the
+    fastest wave could carry the pulse there (the packing's own settling: the slab between
+    saw nothing), and the pulse arrived 9 ms after it (200 m/s). Neither the stop test nor
+    the arrival takes the swing, where the running maxima of the whole record stopped; an
+    upper slab whose velocity only falls inside the window has no arrival."""
+    from rockimpact.measure.waves import arrivals, pulse_passed
+
+    t = np.arange(0.0, 0.03, 2.5e-5)
+
+    def bump(centre, height, width=0.8e-3):
+        return height * np.exp(-0.5 * ((t - centre) / width) ** 2)
+
+    lower = bump(6.3e-3, 0.022)
+    upper = bump(8.3e-3, 0.0064, width=1.5e-3) + bump(15.3e-3, 0.013)
+    earliest = 1.8 / 357.0  # 1.8 m at the paper law's bound
+    passed = [pulse_passed(t[:k], lower[:k], upper[:k], earliest, 0.05)
+              for k in range(1, t.size + 1)]
+    assert t[passed.index(True)] == pytest.approx(15.3e-3 + 0.8e-3 * math.sqrt(2 * math.log(2)),
+                                                  abs=5e-5)  # half the peak, past it
+    a1, a2, peaks = arrivals(t, lower, upper, earliest)
+    assert a1 == pytest.approx(6.3e-3, abs=1e-7) and a2 == pytest.approx(15.3e-3, abs=1e-6)
+    assert peaks == (pytest.approx(0.022), pytest.approx(0.013, rel=1e-3))
+    # the running maxima of the whole record stop at the swing's fall, before the pulse
+    old_stop = next(k for k in range(1, t.size) if t[k] > 2e-3 and lower[:k].max() > 0.01
+                    and upper[:k].max() > 0.2 * lower[:k].max()
+                    and upper[k - 1] < 0.5 * upper[:k].max())
+    assert t[old_stop] < 12e-3
+    with pytest.raises(ParameterError, match="no pulse arrival"):
+        arrivals(t, lower, bump(8.3e-3, 0.0064, width=4e-3), earliest)
+
+
 def test_stratum_command_reaches_a_target_dr_through_the_specimen_search(small_packing, tmp_path,
                                                                         monkeypatch, capsys):
     """--dr: e_min/e_max come from the cache, the mu0 search from find_friction on the

@@ -47,6 +47,20 @@ def _peak_time(t, v):
     return t[k]
 
 
+def signal_speed_bound(law, particles) -> float:
+    """An upper bound of the speed of a wave in the grains [m/s]: d_min / t_c, t_c the law's
+    critical step of the lightest grain (:func:`~rockimpact.dem.checks.time_step_limits`).
+    Under the linear law every grain chain carries long waves at d sqrt(k_n / m) whatever
+    the grains' size (k_n grows as d, m as d^3), sqrt(2) times below the bound (t_c is set
+    by the wall contact, twice as stiff): 357 m/s under the paper's law (K_n/D = 90 MPa),
+    whose strata carry P waves at 190-200 m/s (docs/strata.rst). Under Hertz-Mindlin, t_c
+    is the Rayleigh time, and the bound 0.6 of the solid's shear-wave speed."""
+    from ..dem.checks import time_step_limits
+
+    t_c = time_step_limits(law, particles)["lightest grain"]
+    return 2.0 * float(particles.radius.min()) / t_c
+
+
 def p_wave_speed(particles, law, planes, heights=(0.5, 1.5), slab: float = 0.1,
                  amplitude: float = 0.05, duration: float = 2e-3, settle: float = 0.02,
                  settle_restitution: float | None = None, backend: str = "numba") -> WaveSpeed:
@@ -80,9 +94,12 @@ def p_wave_speed(particles, law, planes, heights=(0.5, 1.5), slab: float = 0.1,
                              f"(0, {z.max():.3g}) m")
     t0 = sim.time
     travel = heights[1] / 50.0  # generous: slower than any granular P wave of interest
-    times, v1, v2 = [], [], []
-    peak1 = peak2 = -math.inf  # running maxima: the stop test stays O(1) a step
-    while sim.time - t0 < duration + travel:
+    # the pulse cannot reach the upper slab sooner than this after the lower one: what
+    # moves it before is noise (the packing's own settling), not the pulse
+    earliest = (heights[1] - heights[0]) / signal_speed_bound(law, sim.particles)
+    record = np.zeros((int(math.ceil((duration + travel) / sim.dt)) + 2, 3))
+    n = 0
+    while sim.time - t0 < duration + travel and n < len(record):
         tau = sim.time - t0
         wall.vertex_velocity[:, 2] = amplitude * math.sin(math.pi * tau / duration) ** 2 if tau < duration else 0.0
         sim.run(until=At(step=sim.step + 1))
@@ -90,20 +107,52 @@ def p_wave_speed(particles, law, planes, heights=(0.5, 1.5), slab: float = 0.1,
         zc = p.position[:, 2]
         s1 = np.abs(zc - heights[0]) < 0.5 * slab
         s2 = np.abs(zc - heights[1]) < 0.5 * slab
-        times.append(sim.time - t0)
-        v1.append(float(np.mean(p.velocity[s1, 2])))
-        v2.append(float(np.mean(p.velocity[s2, 2])))
-        peak1, peak2 = max(peak1, v1[-1]), max(peak2, v2[-1])
-        # stop once the pulse, clearly above the noise at the lower slab, has passed the upper
-        if (tau > duration and peak1 > 0.2 * amplitude and peak2 > 0.2 * peak1
-                and v2[-1] < 0.5 * peak2):
+        record[n] = (sim.time - t0, np.mean(p.velocity[s1, 2]), np.mean(p.velocity[s2, 2]))
+        n += 1
+        if tau > duration and pulse_passed(*record[:n].T, earliest, amplitude):
             break
-    times, v1, v2 = map(np.array, (times, v1, v2))
-    a1, a2 = _peak_time(times, v1), _peak_time(times, v2)
-    if not a2 > a1:
-        raise ParameterError("no pulse arrival was detected at the upper slab")
-    return WaveSpeed((heights[1] - heights[0]) / (a2 - a1), (a1, a2), tuple(heights),
-                     (float(v1.max()), float(v2.max())))
+    a1, a2, peaks = arrivals(*record[:n].T, earliest)
+    return WaveSpeed((heights[1] - heights[0]) / (a2 - a1), (a1, a2), tuple(heights), peaks)
+
+
+def _window(times, lower, earliest: float) -> int:
+    """The first sample at which the pulse may have reached the upper slab: ``earliest``
+    [s] after the lower slab's peak."""
+    return int(np.searchsorted(times, times[int(np.argmax(lower))] + earliest))
+
+
+def pulse_passed(times, lower, upper, earliest: float, amplitude: float) -> bool:
+    """Whether the record (mean velocities ``lower`` and ``upper`` of the slabs [m/s] at
+    ``times`` [s]) holds the pulse's passage of both slabs: a peak of the lower slab above
+    a fifth of the floor's ``amplitude`` [m/s] (clear of the noise), and after it, from
+    ``earliest`` [s] on, a peak of the upper slab above a fifth of it, which its velocity
+    rose to inside that window and has since fallen below half of."""
+    peak1 = lower.max()
+    if not peak1 > 0.2 * amplitude:
+        return False
+    v2 = upper[_window(times, lower, earliest):]
+    if v2.size < 3:
+        return False
+    k2 = int(np.argmax(v2))
+    return 0 < k2 and v2[k2] > 0.2 * peak1 and v2[-1] < 0.5 * v2[k2]
+
+
+def arrivals(times, lower, upper, earliest: float):
+    """The pulse's arrival times at the two slabs [s], and its peak velocities there [m/s],
+    from their mean velocities ``lower`` and ``upper`` [m/s] at ``times`` [s]: the lower
+    slab's peak, then the upper slab's from ``earliest`` [s] after it on (what the upper
+    slab does before is not the pulse), each located to a fraction of a step by a
+    parabola. Raises a :class:`ParameterError` if the upper slab has no peak in that window
+    (its velocity falls from the window's start on)."""
+    a1 = _peak_time(times, lower)
+    window = _window(times, lower, earliest)
+    t2, v2 = times[window:], upper[window:]
+    if v2.size < 3 or int(np.argmax(v2)) == 0:
+        raise ParameterError(
+            f"no pulse arrival was detected at the upper slab: no peak from "
+            f"{times[int(np.argmax(lower))] + earliest:.4g} s (the fastest wave the grains "
+            f"carry) to the record's end at {times[-1]:.4g} s")
+    return a1, _peak_time(t2, v2), (float(lower.max()), float(v2.max()))
 
 
 def calibrate_stiffness(particles, law, planes, target_speed: float, tolerance: float = 0.01,
