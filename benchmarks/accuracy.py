@@ -36,9 +36,10 @@ impact (the change of each store of the coupled ledger from the launch to the en
 block's kinetic energy at impact, from the first sample of the impact's ledger, at most
 ``sample_every`` steps after the launch; the far field's static loads' work enters the
 total with a minus sign), BIMPAM beside, and every other point against it (the demo scale,
-the 3 m cube, at their steps; each with its own packings: the relative difference of the
-means, point / paper - 1, with Welch's 95 % interval, one packing's relative scatter, and
-the cost over the paper's), and under "presets" the numbers that
+the 3 m cube, at their steps, each with its own packings: the relative difference of the
+means, point / paper - 1, with Welch's 95 % interval; the paper's cube at other settings,
+on the reference's own packings: the mean of the relative differences, stratum by stratum,
+with Student's; one packing's relative scatter, and the cost over the paper's), and under "presets" the numbers that
 ``rockimpact.scenes.impact.quality`` states for each preset. Its figure: each point's |bias|
 against its cost, the presets ringed.
 """
@@ -190,9 +191,9 @@ def pareto_figure(report: dict, path: Path, scale: str = "demo") -> None:
 
 
 def presets_figure(report: dict, path: Path) -> None:
-    """The bias of a_z,peak and u_z,max against the paper scale (Welch's 95 % intervals) over
-    the particle-steps per run relative to the paper's, one marker per point and height;
-    the presets ringed."""
+    """The bias of a_z,peak and u_z,max against the paper scale (95 % intervals: Welch's, or
+    pair by pair on the paper's packings) over the particle-steps per run relative to the
+    paper's, one marker per point and height; the presets ringed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -225,7 +226,7 @@ def presets_figure(report: dict, path: Path) -> None:
         ax.set_xlabel("particle-steps per run / the paper's")
         n = min(h["n"] for heights in report["against_paper"].values()
                 for h in heights.values())
-        ax.set_title(f"{name}: mean / paper - 1 ({n}+ packings each, Welch 95 %)")
+        ax.set_title(f"{name}: mean / paper - 1 ({n}+ packings each, 95 %)")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("[%] (dotted ± 5 %, dashed ± 10 %)")
     axes[1].legend(fontsize=6, loc="upper right")
@@ -273,7 +274,7 @@ def welch(a: list, b: list) -> tuple[float | None, float | None]:
 
 #: The paper-scale reference point: the paper's settings (its other keys as the base's)
 PAPER_REFERENCE = {"scale": "paper", "dem_width": 4.0, "dem_depth": 4.0, "safety": 0.25,
-                   "d50": 0.09}
+                   "d50": 0.09, "element_size": 0.5, "subcycle": 1}
 
 
 def _paper_label(point: dict) -> str:
@@ -301,26 +302,49 @@ def _reference_stats(runs: list, folder: Path) -> dict:
     return ref
 
 
+def _same_packings(runs: list, paper: list) -> bool:
+    """Whether every run of ``runs`` has a run of ``paper`` on its own stratum (the cache key
+    of the packing): the point then differs from the reference by its settings alone."""
+    strata = {r["stratum.cache_key"] for r in paper}
+    return bool(runs) and all(r["stratum.cache_key"] in strata for r in runs)
+
+
+def _paired(runs: list, paper: list, output: str) -> tuple[float | None, float | None]:
+    """The mean relative difference of ``output``, stratum by stratum, and its 95 %
+    half-width (Student's t) [-]: the packings' scatter cancels."""
+    from rockimpact.campaign import interval
+
+    base = {r["stratum.cache_key"]: r for r in paper}
+    _, mean, _, ci = interval(_relative_errors({r["stratum.cache_key"]: r for r in runs}, base,
+                                               output))
+    return mean, ci
+
+
 def _against(runs: list, paper: list) -> dict:
-    """One point against the paper reference at one height: Welch's relative difference of
-    each output's mean, one packing's relative scatter, and the cost over the paper's."""
+    """One point against the paper reference at one height: the relative difference of each
+    output's mean (``paired``: stratum by stratum where the point runs on the reference's own
+    packings, else Welch's of the two means), one packing's relative scatter, and the cost
+    over the paper's."""
     from rockimpact.campaign import interval
 
     cost, paper_cost = _cost(runs), _cost(paper)
-    out = {"n": len(runs), **cost,
+    paired = _same_packings(runs, paper)
+    out = {"n": len(runs), **cost, "paired": paired,
            "cost_ratio": cost["particle_steps_per_run"] / paper_cost["particle_steps_per_run"],
            "seconds_ratio": cost["seconds_per_run"] / paper_cost["seconds_per_run"]}
     for o in OUTPUTS:
         n, mean, std, _ = interval([r.get(o) for r in runs])
-        difference, ci = welch([r.get(o) for r in runs], [r.get(o) for r in paper])
+        difference, ci = (_paired(runs, paper, o) if paired
+                          else welch([r.get(o) for r in runs], [r.get(o) for r in paper]))
         out[o] = {"mean": mean, "relative_difference": difference, "ci95": ci,
                   "scatter": std / mean if mean else None}
     return out
 
 
 def paper_report(rows: list, folder: Path) -> dict:
-    """The paper-scale reference at each height, every other point against it (each with its
-    own packings: Welch), and the quality presets' measured error and cost."""
+    """The paper-scale reference at each height, every other point against it (on its own
+    packings: Welch; on the paper's: pair by pair), and the quality presets' measured error
+    and cost."""
     out = {"paper_reference": {}, "against_paper": {}, "bimpam": {}}
     dem = [r for r in rows if r["model"] == "dem-fe"]
     for height in sorted({r["height"] for r in dem}):

@@ -18,11 +18,11 @@ MEASURED = Path(__file__).parents[1] / "docs" / "data" / "accuracy_paper.json"
 #: What the docs (page accuracy, and the CLI's help) say each preset is.
 DOCUMENTED = {
     "draft": {"dem_width": 2.0, "dem_depth": 1.5, "thickness": 1.0, "element_size": 0.5,
-              "safety": 0.4},
-    "standard": {"dem_width": 3.0, "dem_depth": 3.0, "thickness": 6.0, "element_size": 0.5,
-                 "safety": 0.4},
+              "subcycle": 1, "safety": 0.4},
+    "standard": {"dem_width": 4.0, "dem_depth": 4.0, "thickness": 6.0, "element_size": 1.0,
+                 "subcycle": 4, "safety": 0.4},
     "paper": {"dem_width": 4.0, "dem_depth": 4.0, "thickness": 6.0, "element_size": 0.5,
-              "safety": 0.25},
+              "subcycle": 1, "safety": 0.25},
 }
 
 
@@ -30,7 +30,7 @@ DOCUMENTED = {
 def test_a_preset_picks_its_documented_settings_and_is_recognised(name):
     scene = ImpactScene.from_dict({"height": "20 m"}, quality=name)
     assert {k: getattr(scene, k) for k in DOCUMENTED[name]} == DOCUMENTED[name]
-    assert scene.d50 == 0.09 and scene.farfield == "fe" and scene.subcycle == 1
+    assert scene.d50 == 0.09 and scene.farfield == "fe"
     assert scene.height == 20.0  # the launch stays the user's
     assert quality_of(scene) == name
     # the same settings given key by key are the same preset
@@ -59,12 +59,12 @@ def test_the_presets_state_the_numbers_measured_for_them():
     measured = json.loads(MEASURED.read_text())["presets"]
     assert sorted(measured) == sorted(QUALITIES)
     labels = {"draft": "scale = demo, safety = 0.4",  # the points they were measured on
-              "standard": "dem_width = 3, dem_depth = 3, safety = 0.4", "paper": "paper"}
+              "standard": "safety = 0.4, element_size = 1, subcycle = 4", "paper": "paper"}
     for name, preset in QUALITIES.items():
         m = measured[name]
         assert m["point"] == labels[name]
         scene = ImpactScene.from_dict({}, quality=name)
-        assert (scene.dem_width, scene.safety) == {"draft": (2.0, 0.4), "standard": (3.0, 0.4),
+        assert (scene.dem_width, scene.safety) == {"draft": (2.0, 0.4), "standard": (4.0, 0.4),
                                                    "paper": (4.0, 0.25)}[name]
         for output in OUTPUTS:
             for height in HEIGHTS:
@@ -85,8 +85,8 @@ def test_a_preset_refuses_its_own_keys_given_otherwise_and_another_scale():
     with pytest.raises(ParameterError, match=r"quality 'draft' sets safety = 0.4 \[-\], and "
                                              r"safety = 0.1 \[-\] was given too"):
         ImpactScene.from_dict({"quality": "draft", "safety": 0.1})
-    with pytest.raises(ParameterError, match="quality 'standard' sets dem_width = 3.0 "):
-        ImpactScene.from_dict({}, quality="standard", dem_width=4.0)
+    with pytest.raises(ParameterError, match="quality 'standard' sets dem_width = 4.0 "):
+        ImpactScene.from_dict({}, quality="standard", dem_width=3.0)
     with pytest.raises(ParameterError, match="quality 'draft' is the demo scale's box .* scale "
                                              "'paper' was given as well"):
         ImpactScene.from_dict({}, "paper", quality="draft")  # both from the caller
@@ -96,7 +96,8 @@ def test_a_preset_refuses_its_own_keys_given_otherwise_and_another_scale():
     # every resolution key, also those a preset leaves at the scene's defaults
     for data, key in (({"quality": "paper", "safety": 0.1}, "safety = 0.25"),
                       ({"quality": "standard", "farfield": "rigid"}, "farfield = 'fe'"),
-                      ({"quality": "standard", "element_size": 1.0}, "element_size = 0.5"),
+                      ({"quality": "standard", "element_size": 0.5}, "element_size = 1.0"),
+                      ({"quality": "paper", "element_size": 1.0}, "element_size = 0.5"),
                       ({"quality": "draft", "subcycle": 4}, "subcycle = 1")):
         with pytest.raises(ParameterError, match=f"quality '{data['quality']}' sets {key} "):
             ImpactScene.from_dict(data)

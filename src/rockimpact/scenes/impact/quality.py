@@ -4,11 +4,14 @@ settings measured to stay within a stated error of the paper's, and the paper's 
 A preset fixes the *resolution* of a scene (:data:`RESOLUTION_KEYS`: the DEM box, the far
 field's extent and elements, the time step, the grain size, the backend); the launch and
 the material stay the user's. Each preset carries what was measured for it on the paper's
-reference test (H = 4.9 and 20 m, theta0 = 0, Table 2-3's material, five packings of each
-preset's own strata; ``benchmarks/accuracy_paper.toml``, ``python benchmarks/accuracy.py
+reference test (H = 4.9 and 20 m, theta0 = 0, Table 2-3's material, five packings: the
+draft's of its own strata, the standard's and the paper's of the paper's;
+``benchmarks/accuracy_paper.toml``, ``python benchmarks/accuracy.py
 --paper --json``, stored in ``docs/data/accuracy_paper.json``; docs page *accuracy*):
 
-- the bias of its ensemble mean against the paper preset's, with Welch's 95 % interval;
+- the bias of its ensemble mean against the paper preset's, with its 95 % interval
+  (Welch's for a preset of its own strata, Student's on the differences stratum by stratum
+  for one on the paper's own);
 - the scatter of one packing (the relative standard deviation over the packings), which
   every single run carries on top, whatever its preset;
 - its cost: the particle-steps of stage iii and the impact per run, over the paper
@@ -99,11 +102,12 @@ def _table(a49, a20, u49, u20) -> dict:
     return {"a_z_peak_g": {4.9: a49, 20.0: a20}, "u_z_max": {4.9: u49, 20.0: u20}}
 
 
-#: The presets, measured on 2026-12-24 (benchmarks/accuracy_paper.toml: five packings of
-#: each preset's own strata at H = 4.9 and 20 m). Their numbers are those of
-#: docs/data/accuracy_paper.json (a test checks it). By the mean bias of a_z,peak and u_z,max
-#: alone the demo box would serve as standard too (3-4 %); it is draft because its
-#: rebound is 4-5 times the paper scale's (e_z), where the 3 m cube's is within its scatter.
+#: The presets, measured on 2026-12-24 (benchmarks/accuracy_paper.toml: five packings at
+#: H = 4.9 and 20 m, the draft's its own, the standard's the paper's own, the difference
+#: then stratum by stratum). Their numbers are those of docs/data/accuracy_paper.json (a test
+#: checks it). No cheaper box was within 5 %: the 3 m cube (0.28 of the particle-steps, the
+#: standard until then) is 5.5 and 7.5 % low on a_z,peak; the draft is within 4.1 % by its
+#: mean, but its interval spans 15 % and its rebound is 4-5 times the paper scale's.
 QUALITIES = {
     "draft": Quality(
         "draft", "demo", {"safety": 0.4},
@@ -112,10 +116,11 @@ QUALITIES = {
         what="the demo's 2 m x 2 m x 1.5 m box in 1 m of far field, safety 0.4",
         caveat="e_z 4-5 times the paper scale's (the small box's wave comes back)"),
     "standard": Quality(
-        "standard", "paper", {"dem_width": 3.0, "dem_depth": 3.0, "safety": 0.4},
-        bias=_table((-0.0550, 0.1146), (-0.0750, 0.0728), (-0.0304, 0.1147), (0.0088, 0.0902)),
-        scatter=_table(0.0457, 0.0651, 0.0970, 0.0731), cost=0.2763, grains=58_900,
-        what="a 3 m cube of grains in the paper's 6 m of far field, safety 0.4"),
+        "standard", "paper", {"safety": 0.4, "element_size": 1.0, "subcycle": 4},
+        bias=_table((-0.0012, 0.0222), (-0.0016, 0.0071), (0.0007, 0.0026), (-0.0001, 0.0016)),
+        scatter=_table(0.0901, 0.0242, 0.0286, 0.0242), cost=0.6165, grains=140_600,
+        what="the paper's 4 m cube in 6 m of far field of 1 m elements subcycled by 4, "
+             "safety 0.4"),
     "paper": Quality(
         "paper", "paper", {},
         bias=_table((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
