@@ -45,10 +45,12 @@ DT = 2e-4
 @pytest.mark.parametrize("law", [LinearCoulomb(kn_over_d=90e6, friction=0.3, restitution=0.6),
                                  LinearCoulomb(kn_over_d=90e6, friction=0.3),
                                  HertzMindlin(young=1e8, poisson=0.3, friction=0.3, restitution=0.7)])
-def test_pair_and_gather_kernels_agree(law):
+@pytest.mark.parametrize("rotate", [True, False])
+def test_pair_and_gather_kernels_agree(law, rotate):
     """Dense random overlaps with spin and old springs (slip and stick), and pairs about to
     touch; a plane with old springs on grains touching it and apart from it: same forces,
-    torques, springs (the planes' too) and energies."""
+    torques, springs (the planes' too) and energies. Without rotation the compiled kernels
+    take the pair buffer's 3 force columns alone, the reference all 6."""
     rng = np.random.default_rng(2)
     n = 300
     pos = rng.random((n, 3)) * 0.5
@@ -65,11 +67,12 @@ def test_pair_and_gather_kernels_agree(law):
     assert np.any((pos[:, 2] > radius) & (plane_shear0[:, 0, 0] != 0))  # apart, sprung
     out = []
     for k, f in ((kernels, kernels.for_law(law)), (reference, reference.for_law(law))):
-        shear, pf = shear0.copy(), np.zeros((partners.size, 6))
+        shear = shear0.copy()
+        pf = np.zeros((partners.size, 6 if rotate or k is reference else 3))
         active = np.any(shear0 != 0, axis=1).astype(np.uint8)  # the kernels' precondition
         force, torque = np.zeros((n, 3)), np.zeros((n, 3))
         e = f.pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, active,
-                          force, torque, P, DT, True, True, True, vel_p, law.has_dashpots(),
+                          force, torque, P, DT, rotate, True, True, vel_p, law.has_dashpots(),
                           law.damps_near_touch())
         t_offsets, t_pairs = k.transpose_pairs(offsets, partners)
         v, w, plane_shear = vel.copy(), omega.copy(), plane_shear0.copy()
@@ -78,8 +81,9 @@ def test_pair_and_gather_kernels_agree(law):
                            np.zeros(n, np.uint8), force, torque, t_offsets, t_pairs, pf, pn,
                            np.array([[0.0, 0, 1]]), plane_shear,
                            law.kernel_parameters("rigid"), np.zeros((1, 3)), np.zeros((1, 3)),
-                           False, np.array([0, 0, -9.81]), DT, True, vel_p,
+                           False, np.array([0, 0, -9.81]), DT, rotate, vel_p,
                            law.has_dashpots(), law.damps_near_touch())
+        pf = np.hstack([pf, np.zeros((pf.shape[0], 6 - pf.shape[1]))])  # the torques: none
         out.append((shear, pf, force, torque, v, w, e, e2, active, plane_shear))
     # a linear dashpot also acts on pairs within |v_n| dt/2 of touching (active = 2)
     assert (2 in out[0][8]) == law.damps_near_touch()

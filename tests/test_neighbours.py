@@ -131,3 +131,32 @@ def test_rebuild_only_when_the_skin_is_exceeded():
     assert sim.neighbours.rebuilds == 1
     sim.run(until=At(seconds=0.0052))
     assert sim.neighbours.rebuilds == 2
+
+
+def test_the_pair_buffer_holds_torques_only_once_a_grain_may_rotate():
+    """Grains that cannot rotate leave the pairs' partner torques out of the buffer (3
+    columns: half the memory the gather reads); an operation that frees their rotation
+    widens it, and the sheared pair then spins its grains."""
+    from rockimpact.flags import NO_ROTATION
+    from rockimpact.triggers import At as AtStep
+
+    p = ParticleState.spheres([[0.0, 0.0, 0.0], [0.0195, 0.0, 0.0]], 0.01, 2690.0,
+                              rotation=False)
+    p.velocity[1, 1] = 0.1  # sliding past each other, pressed together
+    law = LinearCoulomb(kn_over_d=1e7, friction=0.5)
+    sim = Simulation(p, law, gravity=(0.0, 0.0, 0.0), max_initial_overlap=0.1)
+    sim.run(until=AtStep(step=3))
+    assert sim.contacts.pair_force.shape == (1, 3)
+    assert np.all(sim.particles.angular_velocity == 0.0)
+
+    class FreeRotation:
+        trigger = AtStep(step=4)
+
+        def apply(self, s):
+            s.particles.flags &= np.uint8(0xFF ^ NO_ROTATION)
+
+    sim.operations.append(FreeRotation())
+    sim.run(until=AtStep(step=8))
+    assert sim.contacts.pair_force.shape == (1, 6)
+    assert np.abs(sim.contacts.pair_force[0, 3:6]).max() > 0.0
+    assert np.abs(sim.particles.angular_velocity[:, 2]).min() > 0.0  # both grains spin

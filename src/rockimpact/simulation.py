@@ -214,6 +214,7 @@ class Simulation:
         self.forces = ContactForces(law, self._planes, len(particles),
                                     block is not None or bool(self.facet_walls), backend)
         self.integrator = VelocityVerlet(self._gravity, backend)
+        self.contacts = ContactState(plane_shear=np.zeros((len(particles), len(self.planes), 3)))
         self.refresh()
 
         #: Whether ``dt`` may exceed the critical step (stability studies)
@@ -234,7 +235,6 @@ class Simulation:
             raise ParameterError(f"block_skin must be >= 2 skin = {2 * self.skin:g} m, "
                                  f"got {block_skin:g} [m]")
         self.neighbours = NeighbourList(self.skin, block_skin, BACKENDS[backend])
-        self.contacts = ContactState(plane_shear=np.zeros((n, len(self.planes), 3)))
         self._rebuild()
         check_initial_overlap(particles, self.contacts, block, self.planes, self.facet_walls,
                               max_initial_overlap)
@@ -382,6 +382,7 @@ class Simulation:
         p = self.particles
         self.integrator.refresh(p)
         self.forces.refresh(rotate=bool(np.any((p.flags & NO_ROTATION) == 0)))
+        self.contacts.fit_pair_force(p)
 
     def _rebuild(self, old_ids: np.ndarray | None = None) -> None:
         """Rebuild every neighbour list (grains are re-sorted: row-indexed caches follow);

@@ -224,8 +224,10 @@ class ContactState:
     partners : (M,) int64 array
     shear : (M, 3) float array
         Tangential spring displacement of each pair [m].
-    pair_force : (M, 6) float array
-        Per-pair buffer: force on the row grain [N], torque on the partner [N m].
+    pair_force : (M, 6) or (M, 3) float array
+        Per-pair buffer: force on the row grain [N], torque on the partner [N m]; the
+        force's 3 columns alone where no grain rotates (:meth:`pair_force_columns`: half
+        the memory the gather reads).
     active : (M,) uint8 array
         1 where the pair is in contact (its ``pair_force`` is current), 2 where it is
         within half a step of touching and only a second-order dashpot acts
@@ -261,6 +263,21 @@ class ContactState:
     @property
     def n_pairs(self) -> int:
         return int(self.partners.shape[0])
+
+    @staticmethod
+    def pair_force_columns(particles: ParticleState) -> int:
+        """The columns of ``pair_force`` for ``particles``: 6, or 3 where none rotates."""
+        return 6 if np.any((particles.flags & NO_ROTATION) == 0) else 3
+
+    def fit_pair_force(self, particles: ParticleState) -> None:
+        """Give ``pair_force`` the torque columns once a grain may rotate (an operation
+        cleared NO_ROTATION since the last rebuild); the forces stay, the torques start at
+        zero (the next step computes them)."""
+        columns = self.pair_force_columns(particles)
+        if self.pair_force.shape[1] < columns:
+            wide = np.zeros((self.pair_force.shape[0], columns))
+            wide[:, :self.pair_force.shape[1]] = self.pair_force
+            self.pair_force = wide
 
     def pair_rows(self) -> np.ndarray:
         """The row grain of every pair, (M,) int64."""

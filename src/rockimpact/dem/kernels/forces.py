@@ -29,7 +29,8 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
     """Forces of every listed pair at this step; updates ``shear``, ``pf`` and ``active``.
 
     For a pair in contact, ``active[p]`` = 1 and ``pf[p]`` = (force on the row grain [N],
-    torque on the partner [N m]); a pair apart has ``active[p]`` = 0, ``pf[p]`` = 0 and no
+    torque on the partner [N m]; ``pf`` has only the force's 3 columns where no grain
+    rotates, ``rotate`` False); a pair apart has ``active[p]`` = 0, ``pf[p]`` = 0 and no
     spring (reset once, when it separates; so a pair that carries a spring must come in
     with ``active`` = 1, as :mod:`rockimpact.dem.neighbours` ensures at a rebuild). The
     dashpots read the approach speeds of the velocities ``vel_p`` predicted at the end of
@@ -66,7 +67,7 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
                 if active[p]:
                     # only on separation: a pair that stays apart is not written
                     active[p] = 0
-                    for k in range(6):
+                    for k in range(pf.shape[1]):
                         pf[p, k] = 0.0
                     shear[p, 0] = 0.0
                     shear[p, 1] = 0.0
@@ -84,7 +85,7 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
                 if delta + abs(un) * h <= 0.0:
                     if active[p]:
                         active[p] = 0
-                        for k in range(6):
+                        for k in range(pf.shape[1]):
                             pf[p, k] = 0.0
                         shear[p, 0] = 0.0
                         shear[p, 1] = 0.0
@@ -133,7 +134,7 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
                 tiy += ai * cy
                 tiz += ai * cz
             elif not touching:  # a dashpot along the normal: no torque
-                for k in range(3, 6):
+                for k in range(3, pf.shape[1]):
                     pf[p, k] = 0.0
             e_fric += ef
             e_damp += ed
