@@ -305,8 +305,11 @@ def _reference_stats(runs: list, folder: Path) -> dict:
 def _same_packings(runs: list, paper: list) -> bool:
     """Whether every run of ``runs`` has a run of ``paper`` on its own stratum (the cache key
     of the packing): the point then differs from the reference by its settings alone."""
-    strata = {r["stratum.cache_key"] for r in paper}
-    return bool(runs) and all(r["stratum.cache_key"] in strata for r in runs)
+    strata = [r.get("stratum.cache_key") for r in paper]
+    mine = [r.get("stratum.cache_key") for r in runs]
+    # one run a stratum on both sides (rows of older results name no stratum: Welch's)
+    return (bool(runs) and None not in strata + mine and len(set(strata)) == len(strata)
+            and len(set(mine)) == len(mine) and set(mine) <= set(strata))
 
 
 def _paired(runs: list, paper: list, output: str) -> tuple[float | None, float | None]:
@@ -317,7 +320,7 @@ def _paired(runs: list, paper: list, output: str) -> tuple[float | None, float |
     base = {r["stratum.cache_key"]: r for r in paper}
     _, mean, _, ci = interval(_relative_errors({r["stratum.cache_key"]: r for r in runs}, base,
                                                output))
-    return mean, ci
+    return tuple(None if v is None or not math.isfinite(v) else v for v in (mean, ci))
 
 
 def _against(runs: list, paper: list) -> dict:

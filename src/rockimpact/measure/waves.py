@@ -92,6 +92,9 @@ def p_wave_speed(particles, law, planes, heights=(0.5, 1.5), slab: float = 0.1,
     if not (0 < heights[0] < heights[1] < z.max()):
         raise ParameterError(f"sensor heights {heights} m must lie inside the specimen "
                              f"(0, {z.max():.3g}) m")
+    for h in heights:
+        if not np.any(np.abs(z - h) < 0.5 * slab):
+            raise ParameterError(f"the sensor slab at {h:g} m ({slab:g} m thick) holds no grain")
     t0 = sim.time
     travel = heights[1] / 50.0  # generous: slower than any granular P wave of interest
     # the pulse cannot reach the upper slab sooner than this after the lower one: what
@@ -143,11 +146,11 @@ def arrivals(times, lower, upper, earliest: float):
     slab's peak, then the upper slab's from ``earliest`` [s] after it on (what the upper
     slab does before is not the pulse), each located to a fraction of a step by a
     parabola. Raises a :class:`ParameterError` if the upper slab has no peak in that window
-    (its velocity falls from the window's start on)."""
+    (its velocity falls from the window's start on, or still rises at the record's end)."""
     a1 = _peak_time(times, lower)
     window = _window(times, lower, earliest)
     t2, v2 = times[window:], upper[window:]
-    if v2.size < 3 or int(np.argmax(v2)) == 0:
+    if v2.size < 3 or int(np.argmax(v2)) in (0, v2.size - 1):
         raise ParameterError(
             f"no pulse arrival was detected at the upper slab: no peak from "
             f"{times[int(np.argmax(lower))] + earliest:.4g} s (the fastest wave the grains "

@@ -371,8 +371,10 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
     n_c = cand_grain.shape[0]
     bary, q, touch = facet_contacts(pos, radius, cand_grain, cand_facet, vertices, triangles)
     _hand_over(cand_grain, cand_facet, triangles, touch, shear)
-    # per contact: force (3), torque on the grain (3), wall velocity (3), friction, damping
-    out = np.zeros((n_c, 11))
+    # per contact: force (3), n x force (3), lever a, wall velocity (3), friction, damping
+    # (the torque a (n x F) is multiplied in the sum, as the serial loop did, so that the
+    # compiler fuses it alike)
+    out = np.zeros((n_c, 12))
     for c in prange(n_c):
         if not touch[c]:
             continue
@@ -404,11 +406,12 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
         shear[c, 1] = sy
         shear[c, 2] = sz
         out[c, 0], out[c, 1], out[c, 2] = fx, fy, fz
-        out[c, 3] = ai * (ny * fz - nz * fy)
-        out[c, 4] = ai * (nz * fx - nx * fz)
-        out[c, 5] = ai * (nx * fy - ny * fx)
-        out[c, 6], out[c, 7], out[c, 8] = wvx, wvy, wvz
-        out[c, 9], out[c, 10] = ef, ed
+        out[c, 3] = ny * fz - nz * fy
+        out[c, 4] = nz * fx - nx * fz
+        out[c, 5] = nx * fy - ny * fx
+        out[c, 6] = ai
+        out[c, 7], out[c, 8], out[c, 9] = wvx, wvy, wvz
+        out[c, 10], out[c, 11] = ef, ed
     e_fric = 0.0
     e_damp = 0.0
     power = 0.0
@@ -418,16 +421,17 @@ def facet_forces(pos, vel, omega, radius, mass, cand_grain, cand_facet, shear, v
         i = cand_grain[c]
         t = cand_facet[c]
         a, b, cc = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        ai = out[c, 6]
         for k in range(3):
             fk = out[c, k]
             ext_force[i, k] += fk
-            ext_torque[i, k] += out[c, 3 + k]
+            ext_torque[i, k] += ai * out[c, 3 + k]
             vertex_force[a, k] -= bary[c, 0] * fk
             vertex_force[b, k] -= bary[c, 1] * fk
             vertex_force[cc, k] -= bary[c, 2] * fk
-        power += out[c, 0] * out[c, 6] + out[c, 1] * out[c, 7] + out[c, 2] * out[c, 8]
-        e_fric += out[c, 9]
-        e_damp += out[c, 10]
+        power += out[c, 0] * out[c, 7] + out[c, 1] * out[c, 8] + out[c, 2] * out[c, 9]
+        e_fric += out[c, 10]
+        e_damp += out[c, 11]
     return e_fric, e_damp, power
 
 

@@ -174,6 +174,10 @@ def _facet_pass(pos, radius, cell_start, lo, inv_cell, dims, vertices, triangles
                       vertices[c, 2] - vertices[a, 2])
         nxx, nyy, nzz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
         norm = (nxx * nxx + nyy * nyy + nzz * nzz) ** 0.5
+        # a sliver's rounded normal is not trusted: it goes without the pre-test
+        sides = ((ux * ux + uy * uy + uz * uz) * (vx * vx + vy * vy + vz * vz)) ** 0.5
+        if not norm > 1e-8 * sides:
+            norm = 0.0
         if norm > 0.0:
             nxx, nyy, nzz = nxx / norm, nyy / norm, nzz / norm
         count = counts[t] if fill else 0
