@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .. import constants
-from ..dem.checks import time_step_limits
+from ..dem.checks import critical_time_step
 from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import (ParameterError, RockImpactError, check_fraction, check_nonnegative,
@@ -169,10 +169,17 @@ class _Hopper(Operation):
         p.flags[release] &= np.uint8(0xFF ^ FIXED)
 
 
+def _mean_kinetic_energy(particles) -> float:
+    """The grains' mean translational kinetic energy [J] (what the lock and the settling
+    criterion compare)."""
+    p = particles
+    return 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1)))
+
+
 def doubling_time(height: float, law, particles) -> float:
     """How long the stiffening after the rain takes to double the contacts' stiffness [s]:
     20 h t_c / d_min, ``height`` h [m], t_c the ``law``'s critical step
-    (:func:`~rockimpact.dem.checks.time_step_limits`) and d_min the smallest grain: 20 times
+    (:func:`~rockimpact.dem.checks.critical_time_step`) and d_min the smallest grain: 20 times
     the crossing of h at the speed d_min / t_c, the deposit's long waves must follow. An
     empirical rule, set for the linear law: the P waves of a linear stratum are slower
     (95 m/s at a quarter of the paper's stiffness against d_min / t_c = 221 m/s), so this is
@@ -181,7 +188,7 @@ def doubling_time(height: float, law, particles) -> float:
     it held at this rate, 3.2 % at twice it and 10 % at four times (tests/test_strata.py).
     Not measured for Hertz-Mindlin grains, whose d_min / t_c is higher against their P
     waves (the stiffening relatively faster)."""
-    t_c = min(time_step_limits(law, particles).values())
+    t_c, _ = critical_time_step(law, particles)
     return 20.0 * height * t_c / (2.0 * float(particles.radius.min()))
 
 
@@ -213,12 +220,12 @@ class _Lock(Operation):
                                  * 2.0 ** (self.EVERY * sim.dt / self.doubling_time))
             law = self.law_at(self.stiffness).replace(friction=sim.law.friction)
             # the step first: the law refuses a step above its critical one
-            sim.dt = self.safety * min(time_step_limits(law, p).values())
+            sim.dt = self.safety * critical_time_step(law, p)[0]
             sim.law = law
             return
         if self.stiff_time is None:
             self.stiff_time = sim.time
-        if 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1))) < self.level:
+        if _mean_kinetic_energy(p) < self.level:
             sim.law = sim.law.replace(friction=max(self.friction, sim.law.friction))
             self.time = sim.time
 
@@ -419,14 +426,13 @@ class Pluviation(Generator):
         def settled(s):
             if not hopper.done or lock.stiffness < 1.0 or s.step % 50:
                 return False
-            v2 = np.sum(s.particles.velocity**2, axis=1)
-            return 0.5 * float(np.mean(s.particles.mass * v2)) < threshold
+            return _mean_kinetic_energy(s.particles) < threshold
 
         # max_time as a time: a soft rain's step changes as its contacts stiffen
         sim.run(until=When(lambda s: settled(s) or s.time >= self.max_time),
                 progress="pluviation" if progress else False)
         p = sim.particles
-        ke = 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1)))
+        ke = _mean_kinetic_energy(p)
         if not hopper.done or lock.stiffness < 1.0 or ke >= threshold:
             raise SettlingError(
                 f"the packing did not settle in {sim.time:.3g} s (max_time): mean kinetic energy "
