@@ -206,42 +206,40 @@ def test_grain_energies_agree_and_leave_the_drivers_out():
 
 
 def _sticky_law(pull):
-    """A class named ``Sticky`` (the same module and name at every call) whose force is the
-    linear law's plus a constant ``pull`` [N] along the normal."""
+    """A class named ``Sticky`` (the same module and name at every call) whose stored energy
+    is the linear law's plus ``pull`` [N] times the overlap."""
     import numba
     from dataclasses import dataclass
 
-    from rockimpact.dem.laws.linear import linear_force
+    from rockimpact.dem.laws.linear import linear_energy
     from rockimpact.jit import DEM_OPTIONS
 
     @numba.njit(inline="always", **DEM_OPTIONS)
-    def sticky_force(delta, nx, ny, nz, vx, vy, vz, un, sx, sy, sz, r_eff, m_eff, P, dt):
-        fx, fy, fz, sx, sy, sz, ef, ed = linear_force(delta, nx, ny, nz, vx, vy, vz, un, sx, sy,
-                                                      sz, r_eff, m_eff, P, dt)
-        return fx + pull * nx, fy + pull * ny, fz + pull * nz, sx, sy, sz, ef, ed
+    def sticky_energy(delta, sx, sy, sz, r_eff, P):
+        return linear_energy(delta, sx, sy, sz, r_eff, P) + pull * max(delta, 0.0)
 
     @dataclass(frozen=True)
-    class Sticky(LinearCoulomb):  # the linear law's twins and energy: unused here
-        force = staticmethod(sticky_force)
+    class Sticky(LinearCoulomb):  # the linear law's force and twins: unused here
+        energy = staticmethod(sticky_energy)
 
     return Sticky
 
 
 def test_two_laws_of_the_same_name_never_share_compiled_kernels():
     """The force kernels are compiled per law class and cached on disk under a digest of the
-    law's code: two classes of one name and module, whose forces differ, get their own."""
-    pos = np.array([[0.0, 0, 0], [0.059, 0, 0]])
-    radius, mass = np.full(2, 0.03), np.full(2, 1.0)
-    offsets, partners = np.array([0, 1, 1]), np.array([1])
-    forces = []
+    law's code: two classes of one name and module, whose energies differ, get their own.
+    (The facet energy kernel, serial and small, compiles in seconds where the parallel
+    force kernels take tens.)"""
+    from rockimpact import FacetWall
+
+    wall = FacetWall.rectangle((0, 0, 0), (0.4, 0, 0), (0, 0.4, 0), 1, 1)
+    pos, radius = np.array([[0.1, 0.1, 0.029]]), np.full(1, 0.03)  # 1 mm into the floor
+    grain, facet = np.zeros(1, np.int64), np.zeros(1, np.int64)
+    energies = []
     for pull in (0.0, 250.0):
         law = _sticky_law(pull)(kn=1e6, friction=0.3)
-        k = kernels.for_law(law)
-        force, torque = np.zeros((2, 3)), np.zeros((2, 3))
-        k.pair_forces(pos, np.zeros((2, 3)), np.zeros((2, 3)), radius, mass, offsets,
-                      partners, np.zeros((1, 3)), np.zeros((1, 6)), np.ones(1, np.uint8),
-                      force, torque, law.kernel_parameters("grain"), 1e-5, False, False, False,
-                      np.zeros((2, 3)), False, False)
-        forces.append(force[0, 0])
-    assert forces[0] == pytest.approx(-1e6 * 0.001)  # the overlap pushes the row grain back
-    assert forces[1] - forces[0] == pytest.approx(250.0)
+        energies.append(kernels.for_law(law).facet_elastic_energy(
+            pos, radius, grain, facet, np.zeros((1, 3)), wall.vertices, wall.triangles,
+            law.kernel_parameters("rigid")))
+    assert energies[0] == pytest.approx(0.5 * 1e6 * 0.001 ** 2)
+    assert energies[1] - energies[0] == pytest.approx(250.0 * 0.001)
