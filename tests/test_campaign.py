@@ -239,8 +239,9 @@ def test_a_task_that_died_goes_on_from_its_checkpoint(small_campaign):
     path = out / "runs" / f"{run.key}.h5"
     before = read_summary(path)[0]
     checkpoint = out / "checkpoints" / f"{run.key}.h5"
-    with at_most(outcome.threads_per_worker):  # the worker's threads
-        im.prepare(run.scene, checkpoints=Checkpoints(checkpoint, 0.004))
+    with at_most(outcome.threads_per_worker):  # the worker's threads; stage iii run again
+        im.prepare(run.scene, checkpoints=Checkpoints(checkpoint, 0.004),
+                   reuse_equilibrium=False)
     path.unlink()
     resumed = Campaign.from_toml(folder / "heights.toml")
     resumed.checkpoint_every = 0.005

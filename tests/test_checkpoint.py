@@ -1,6 +1,8 @@
 """Checkpoint and restart of one impact: a run that goes on from a checkpoint written in
 stage iii or in the impact gives the uninterrupted run's tables bit for bit (same backend,
-threads and machine), and writing checkpoints changes nothing."""
+threads and machine), and writing checkpoints changes nothing. (The runs after the first
+start from the end of stage iii it kept, :mod:`rockimpact.io.equilibria`, unless a test asks
+for stage iii's own checkpoints.)"""
 
 import contextlib
 import io
@@ -77,7 +79,7 @@ def test_a_restart_in_stage_iii_gives_the_uninterrupted_tables_bit_for_bit(runs,
     path = folder / "stage_iii" / "checkpoint.h5"
     # stage iii lasts 10 ms: its last checkpoint is at 8 ms
     scene = im.ImpactScene.from_toml(folder / "scene.toml")
-    im.prepare(scene, checkpoints=Checkpoints(path, 0.004))
+    im.prepare(scene, checkpoints=Checkpoints(path, 0.004), reuse_equilibrium=False)
     _, attrs = read_checkpoint(path)
     assert attrs["phase"] == "equilibrium" and 0.006 < attrs["time"] < 0.01
     again = im.resume(path)
@@ -98,7 +100,7 @@ def test_a_checkpoint_of_the_step_that_ends_stage_iii_goes_on_to_the_same_tables
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
     path = folder / "every_step" / "checkpoint.h5"
     scene = im.ImpactScene.from_toml(folder / "scene.toml")
-    prepared = im.prepare(scene, checkpoints=Checkpoints(path, 1e-9))
+    prepared = im.prepare(scene, checkpoints=Checkpoints(path, 1e-9), reuse_equilibrium=False)
     state, attrs = read_checkpoint(path)
     assert attrs["step"] == prepared.stages["equilibrium_steps"]  # the last step of stage iii
     again = im.resume((state, attrs))

@@ -8,7 +8,8 @@
                       [--option NAME=VALUE ...] [--json] [--out FILE]
     rockimpact bimpam sweep --heights H ... --thetas DEG ... --out DIR [--me MPa]
     rockimpact impact [SCENE.toml] [--height H] [--theta DEG] [--scale demo|paper]
-                      [--farfield NAME] [--paraview] [--checkpoint-every T] [--json] [--out DIR]
+                      [--farfield NAME] [--paraview] [--checkpoint-every T] [--fresh-equilibrium]
+                      [--json] [--out DIR]
     rockimpact impact --restart DIR/checkpoint.h5 --out DIR2
     rockimpact campaign FILE --out DIR [--workers N | --scheduler ADDRESS] [--report]
                         [--json] [--quiet]
@@ -101,7 +102,8 @@ def _impact(args) -> int:
             return _impact_outputs(args, out, im.resume(args.restart, progress=not args.quiet,
                                                         checkpoints=checkpoints))
         prepared = im.prepare(scene, progress=not args.quiet, stratum=stratum,
-                              checkpoints=checkpoints)
+                              checkpoints=checkpoints,
+                              reuse_equilibrium=not args.fresh_equilibrium)
     except KeyboardInterrupt:
         kept = checkpoints is not None and checkpoints.path.exists()
         print(f"rockimpact impact: interrupted while preparing the stratum and stage iii; "
@@ -608,6 +610,9 @@ def main(argv=None) -> int:
     im.add_argument("--restart", default=None, metavar="CHECKPOINT", help="go on with the run "
                     "of a checkpoint to its end (the uninterrupted run's result, bit for bit on "
                     "the same machine, backend and threads)")
+    im.add_argument("--fresh-equilibrium", action="store_true", help="run stage iii even "
+                    "where a run of the same stratum and settings kept its end in the cache "
+                    "(a run that reads it gives the same tables, bit for bit)")
     im.add_argument("--json", action="store_true", help="print the summary as JSON")
     im.add_argument("--quiet", action="store_true", help="no progress bar")
     im.add_argument("--out", default="results/impact", help="output folder")

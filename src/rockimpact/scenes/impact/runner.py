@@ -112,12 +112,15 @@ ENERGY_GUARD_LIMIT = 0.05
 
 
 def run(scene: ImpactScene, progress: bool = False, backend: str = "numba",
-        prepared: Prepared | None = None, checkpoints=None) -> ImpactRun:
+        prepared: Prepared | None = None, checkpoints=None,
+        reuse_equilibrium: bool = True) -> ImpactRun:
     """Prepare (stages i-v) and run the impact until the block leaves the soil or
     ``max_time``. A KeyboardInterrupt ends the run early, with what was recorded.
     ``checkpoints`` (:class:`~rockimpact.io.checkpoint.Checkpoints`) writes the whole state
-    as it goes, stage iii included; :func:`resume` goes on from it."""
-    prepared = prepared or prepare(scene, progress, backend, checkpoints=checkpoints)
+    as it goes, stage iii included; :func:`resume` goes on from it. ``reuse_equilibrium``:
+    start from the end of stage iii that a run of the same settings kept (:func:`prepare`)."""
+    prepared = prepared or prepare(scene, progress, backend, checkpoints=checkpoints,
+                                   reuse_equilibrium=reuse_equilibrium)
     return _impact(prepared, start_impact(prepared), progress, checkpoints)
 
 
@@ -249,6 +252,7 @@ REPORT_UNITS = {
     "energy.*": "J", "stratum.density": "kg/m3", "stratum.d??": "m", "stratum.source": "",
     "stratum.cache_key": "", "stratum.*": "-", "stages.*_seconds": "s",
     "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
+    "stages.equilibrium_cached": "", "stages.equilibrium_kept": "", "stages.equilibrium_key": "",
     "psteps_per_s": "1/s", "rebuilds": "-", "phase_seconds.*": "s", "restarted_at_step": "-",
     "breakage.d??_*": "m", "breakage.comminution_limit": "m", "breakage.mass_lost": "kg",
     "breakage.*_energy": "J", "breakage.*": "-", "quality": "", "quality_error": "",

@@ -21,6 +21,10 @@ v.   :class:`~rockimpact.operations.LaunchBlock`: the block created in contact w
 
 A far-field backend without the staged start (``geostatic = False`` in its registry entry,
 e.g. "rigid") takes stages iii-iv without the K0 stress and the switch.
+
+Stage iii reads nothing of the launch: its end is kept in the cache
+(:mod:`rockimpact.io.equilibria`) and a run of the same stratum and settings starts from
+there (the same tables, bit for bit), unless asked for a fresh one.
 """
 
 from __future__ import annotations
@@ -49,6 +53,9 @@ from .scene import ImpactScene
 
 #: Restitution of the contact dashpots while stage iii settles the stratum [-].
 SETTLING_RESTITUTION = 0.5
+
+#: The scene's keys that stages i-iii never read: the launch and what the impact records.
+LAUNCH_KEYS = ("height", "theta0", "max_time", "sample_every", "field_every")
 
 
 @dataclass
@@ -262,12 +269,15 @@ def impact_time_step(scene: ImpactScene, packing, far_field, settling) -> float:
 
 
 def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
-            stratum: Stratum | None = None, checkpoints=None) -> Prepared:
+            stratum: Stratum | None = None, checkpoints=None,
+            reuse_equilibrium: bool = True) -> Prepared:
     """Stages i-v: a simulation whose block has just touched the stratum. ``backend`` picks
     the kernels of the grains and of the far field; ``stratum`` is the scene's own
     (:func:`pluviated_stratum`, the default) or one read by :func:`stratum_from_file`;
     ``checkpoints`` (:class:`~rockimpact.io.checkpoint.Checkpoints`) writes stage iii's
-    state as it goes."""
+    state as it goes. With ``reuse_equilibrium`` the end of stage iii is read from the
+    cache where a run of the same settings kept it (:func:`equilibrium_key_of`), and kept
+    there otherwise; ``stages["equilibrium_cached"]`` says which."""
     stages = {}
     start = _time.perf_counter()
     # ii. the stratum (cached), in the box's coordinates, then moved under z = 0
@@ -275,6 +285,16 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     packing, report = stratum.packing.copy(), stratum.report
     stages["stratum_seconds"] = _time.perf_counter() - start
     stages["stratum_cached"] = stratum.source != "pluviated"
+    from ...io.equilibria import equilibria_limit, read_equilibrium
+
+    if reuse_equilibrium:
+        equilibria_limit()  # a bad $ROCKIMPACT_EQUILIBRIA_GB is said before stage iii
+    t0 = _time.perf_counter()
+    key = equilibrium_key_of(scene, stratum, backend) if reuse_equilibrium else None
+    kept = read_equilibrium(key) if key else None
+    if kept is not None:
+        return _from_kept(kept["prepared"], scene, stratum, {**stages, "equilibrium_key": key},
+                          t0)
     impedance = stratum_impedance(scene, stratum, backend)
     b, depth = scene.dem_width, scene.dem_depth
     packing.position -= np.array([0.5 * b, 0.5 * b, depth])
@@ -296,14 +316,58 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     facts.update({"source": stratum.source, "cache_key": stratum.key})
     prepared = Prepared(sim, scene, material, facts, impedance, stages)
     return settle(prepared, At(seconds=sim.time + scene.equilibrium_time), progress,
-                  checkpoints)
+                  checkpoints, keep_as=key)
+
+
+def equilibrium_key_of(scene: ImpactScene, stratum: Stratum, backend: str) -> str:
+    """The key under which the end of ``scene``'s stage iii on ``stratum`` is kept
+    (:func:`~rockimpact.io.equilibria.equilibrium_key`): the scene's values less
+    :data:`LAUNCH_KEYS`, the stratum's grains, the backend and this process's thread count
+    (a reduction's order may move the ledgers' last bits)."""
+    from ...io.equilibria import equilibrium_key
+    from ...parallel import threading_report
+
+    settings = {k: v for k, v in scene.identity().items() if k not in LAUNCH_KEYS}
+    return equilibrium_key(settings, stratum.packing, backend, threading_report()["threads"])
+
+
+def _keep(prepared: Prepared, until, key: str) -> bool:
+    """Keep the end of stage iii under ``key``; False where the limit keeps nothing or a
+    component cannot be pickled (a class defined in a script run as ``__main__``: it cannot
+    be imported by name again), as for a checkpoint."""
+    import pickle
+
+    from ...io.equilibria import keep_equilibrium
+
+    sim, scene = prepared.sim, prepared.scene
+    state = {"phase": "equilibrium", "sim": sim, "prepared": prepared, "until": until}
+    try:
+        return keep_equilibrium(key, state, sim, scene.to_toml(), scene.seed) is not None
+    except (pickle.PicklingError, AttributeError, TypeError):
+        return False
+
+
+def _from_kept(prepared: Prepared, scene: ImpactScene, stratum: Stratum, stages: dict,
+               t0: float) -> Prepared:
+    """Stages iv and v of ``scene`` from the end of stage iii that another run kept (its
+    ``prepared``): the scene, the stratum's source and the stages' reports are this run's,
+    stage iii's steps and settling the kept one's."""
+    _check_field_every(scene, prepared.sim.dt)
+    prepared.scene = scene
+    prepared.stratum["source"] = stratum.source
+    kept = {k: v for k, v in prepared.stages.items() if k.startswith("equilibrium_")}
+    prepared.stages = {**kept, **stages, "equilibrium_cached": True,
+                       "equilibrium_seconds": _time.perf_counter() - t0}
+    prepared.sim.apply(*impact_operations(scene, prepared.staged))
+    return prepared
 
 
 def settle(prepared: Prepared, until, progress: bool = False, checkpoints=None,
-           resumed: bool = False) -> Prepared:
+           resumed: bool = False, keep_as: str | None = None) -> Prepared:
     """Stage iii's joint relaxation until the trigger ``until``, from where the simulation
     stands (``resumed``: read from a checkpoint written after a step, before its stop was
-    asked), then stages iv and v."""
+    asked), then stages iv and v. ``keep_as``: the key under which the end of stage iii is
+    kept in the cache (:mod:`rockimpact.io.equilibria`), None: not kept."""
     from ...io.checkpoint import checkpointing
 
     sim, scene, stages = prepared.sim, prepared.scene, prepared.stages
@@ -319,6 +383,10 @@ def settle(prepared: Prepared, until, progress: bool = False, checkpoints=None,
     stages["equilibrium_kinetic_per_grain"] = float(
         0.5 * np.mean(sim.particles.mass * np.sum(sim.particles.velocity**2, axis=1)))
     stages["equilibrium_far_field_kinetic"] = sim.farfield.energy().kinetic
+    stages["equilibrium_cached"] = False
+    if keep_as is not None:
+        stages["equilibrium_key"] = keep_as
+        stages["equilibrium_kept"] = _keep(prepared, until, keep_as)
     # iv and v
     sim.apply(*impact_operations(scene, prepared.staged))
     return prepared
