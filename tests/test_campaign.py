@@ -150,6 +150,7 @@ def test_a_campaign_writes_one_file_per_run_and_gathers_their_ensembles(small_ca
     c, folder, outcome = small_campaign
     out = folder / "out"
     assert not outcome.failed and len(outcome.ran) == 6 and outcome.workers == 2
+    assert len(outcome.equilibria) == 2  # a stage iii a packing, shared by its two heights
     assert outcome.threads_per_worker == max(1, available_cores() // 2)
     gathered, paths = report(c, out)
     assert not gathered.missing and len(gathered.rows) == 6
@@ -159,6 +160,7 @@ def test_a_campaign_writes_one_file_per_run_and_gathers_their_ensembles(small_ca
         assert json.loads(r["attrs"]["campaign_point"]) == run.point
         if run.model == "dem-fe":  # its packing's seed, stored with it
             assert r["attrs"]["seed"] == run.seed == r["summary"]["stratum.seed"]
+            assert r["summary"]["stages.equilibrium_cached"]  # read from its packing's task
     with open(paths["table"]) as f:
         table = list(csv.DictReader(f))
     with open(paths["ensemble"]) as f:

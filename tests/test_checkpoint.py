@@ -1,8 +1,7 @@
 """Checkpoint and restart of one impact: a run that goes on from a checkpoint written in
 stage iii or in the impact gives the uninterrupted run's tables bit for bit (same backend,
-threads and machine), and writing checkpoints changes nothing. (The runs after the first
-start from the end of stage iii it kept, :mod:`rockimpact.io.equilibria`, unless a test asks
-for stage iii's own checkpoints.)"""
+threads and machine), and writing checkpoints changes nothing. (The runs here run their own
+stage iii, ``--fresh-equilibrium``, :mod:`rockimpact.io.equilibria`.)"""
 
 import contextlib
 import io
@@ -41,9 +40,10 @@ def runs(tmp_path_factory, stratum_cache):
     (folder / "scene.toml").write_text(SMALL_SCENE + 'field_every = "5 ms"\n')
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
-        plain = impact(folder / "scene.toml", "--out", folder / "plain")
+        # both run stage iii, so that a checkpointer writes in it too
+        plain = impact(folder / "scene.toml", "--out", folder / "plain", "--fresh-equilibrium")
         written = impact(folder / "scene.toml", "--out", folder / "written",
-                         "--checkpoint-every", 0.004)
+                         "--checkpoint-every", 0.004, "--fresh-equilibrium")
         restarted = impact("--restart", folder / "written" / "checkpoint.h5", "--out",
                            folder / "restarted")
     return folder, plain, written, restarted

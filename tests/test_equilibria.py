@@ -36,13 +36,15 @@ def small(tmp_path_factory, stratum_cache):
     return scene, cache
 
 
-def test_a_run_from_the_kept_equilibrium_gives_the_fresh_runs_tables_bit_for_bit(small,
-                                                                                monkeypatch):
+@pytest.mark.parametrize("farfield", ["fe", "fd", "rigid"])
+def test_a_run_from_the_kept_equilibrium_gives_the_fresh_runs_tables_bit_for_bit(
+        small, monkeypatch, farfield):
     from rockimpact.io.equilibria import equilibrium_path
     from rockimpact.scenes import impact as im
 
     scene, cache = small
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(cache))
+    scene = dataclasses.replace(scene, farfield=farfield)
     other = dataclasses.replace(scene, height=2.5, theta0=0.0)
     first = im.run(scene)                                 # runs stage iii and keeps its end
     again = im.run(other)                                 # starts from it
@@ -142,3 +144,40 @@ def test_the_least_recently_used_states_make_room_and_the_limit_is_checked(tmp_p
         monkeypatch.setenv("ROCKIMPACT_EQUILIBRIA_GB", bad)
         with pytest.raises(ParameterError, match=f"ROCKIMPACT_EQUILIBRIA_GB .*{bad!r}"):
             equilibria_limit()
+
+
+class _Foreign:
+    """A class of code outside rockimpact and its libraries (this test module)."""
+
+
+def test_a_state_that_names_other_code_is_never_kept(small, tmp_path, monkeypatch):
+    """Other code is not in the key: neither a state whose pickle names its classes, nor the
+    stage iii of a far-field backend that it builds, is kept."""
+    from rockimpact.farfield.backends import (
+        FarFieldBackend, far_field_backend, register_far_field, unregister_far_field,
+    )
+    from rockimpact.io.checkpoint import pickled
+    from rockimpact.io.equilibria import foreign_modules
+    from rockimpact.scenes import impact as im
+
+    assert foreign_modules(["__main__", "numpy.linalg", "rockimpact.io", "builtins", "mine",
+                            "mine.sub"]) == ["__main__", "mine", "mine.sub"]
+    _, modules = pickled({"x": _Foreign(), "a": np.zeros(2)})
+    assert foreign_modules(modules) == [__name__]
+    scene, cache = small
+    own = tmp_path / "cache"
+    shutil.copytree(cache, own, ignore=shutil.ignore_patterns("equilibrium-*"))
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(own))
+    rigid = far_field_backend("rigid")
+    register_far_field(FarFieldBackend("walls_of_mine", "rigid, built here",
+                                       lambda mesh, material=None, backend="numba":
+                                       rigid.build(mesh, material, backend), geostatic=False))
+    try:
+        mine = dataclasses.replace(scene, farfield="walls_of_mine", max_time=0.002)
+        for _ in range(2):
+            run = im.run(mine)
+            assert not run.prepared.stages["equilibrium_cached"]
+            assert "equilibrium_key" not in run.prepared.stages
+    finally:
+        unregister_far_field("walls_of_mine")
+    assert not list(own.glob("equilibrium-*"))

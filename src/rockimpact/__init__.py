@@ -17,6 +17,7 @@ from .materials import ElasticMaterial, GrainMaterial  # noqa: E402
 from .simulation import EnergyBudget, Simulation, Snapshot  # noqa: E402
 from .state import FIXED, NO_ROTATION, BlockState, ContactState, ParticleState  # noqa: E402
 from .triggers import At, Every, When  # noqa: E402
+from .io import equilibria as _equilibria  # noqa: E402,F401 (its digest of the sources as imported)
 
 __version__ = "0.1.0"
 

@@ -239,6 +239,7 @@ def _campaign(args) -> int:
         summary.update({"ran": len(outcome.ran), "skipped": len(outcome.done),
                         "restarted": outcome.restarted,
                         "failed": outcome.failed, "pluviated": len(outcome.pluviated),
+                        "equilibria_shared": len(outcome.equilibria),
                         "interrupted": outcome.interrupted, "workers": outcome.workers,
                         "threads_per_worker": outcome.threads_per_worker,
                         "seconds": outcome.seconds})

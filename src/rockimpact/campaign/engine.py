@@ -1,6 +1,7 @@
 """A campaign on Dask: pluviations as tasks of their own (one per distinct stratum, shared
-through the stratum cache), then every run that has no file yet, each a task retried alone
-if it or its worker fails.
+through the stratum cache), the stages iii that several runs share (one task each, kept in
+that cache), then every run that has no file yet, each a task retried alone if it or its
+worker fails.
 
 By default the cluster is a ``distributed.LocalCluster`` of worker processes, one task at a
 time each, with ``cores // workers`` Numba threads and passive OpenMP waits
@@ -38,6 +39,9 @@ class Outcome:
         {key: error} of runs that failed (after their retries).
     pluviated : list of str
         Strata prepared now (pluviated, or their P-wave speed measured; cache keys).
+    equilibria : list of str
+        The ends of stage iii kept now for the runs that share them (their keys,
+        :mod:`rockimpact.io.equilibria`).
     interrupted : bool
         Ctrl-C stopped it (every finished run is kept).
     workers, threads_per_worker : int
@@ -53,6 +57,7 @@ class Outcome:
     restarted: dict = field(default_factory=dict)
     failed: dict = field(default_factory=dict)
     pluviated: list = field(default_factory=list)
+    equilibria: list = field(default_factory=list)
     interrupted: bool = False
     workers: int = 0
     threads_per_worker: int = 0
@@ -62,11 +67,13 @@ class Outcome:
 
 @dataclass
 class Plan:
-    """The runs to do and the strata to pluviate first, before any work."""
+    """The runs to do, the strata to pluviate first, and the stages iii that several runs to
+    do share (run once, before them), before any work."""
 
     done: list
     todo: list
     strata: dict  # cache key -> the scenes of its runs, one per law
+    equilibria: dict = field(default_factory=dict)  # group -> the scene of its first run
 
     def describe(self, campaign: Campaign) -> str:
         """What the campaign will do, in a line: its runs, those done, the strata to
@@ -82,6 +89,9 @@ class Plan:
             text += (f"; {len(self.strata)} {'stratum' if len(self.strata) == 1 else 'strata'} "
                      f"to pluviate (or measure) first (the largest about {max(grains):,} "
                      f"grains, roughly {took} on two cores)")
+        if self.equilibria:
+            text += (f"; stage iii run once for each of {len(self.equilibria)} group(s) of runs "
+                     "that share a stratum and settings")
         return text
 
 
@@ -89,25 +99,41 @@ def plan(campaign: Campaign, folder) -> Plan:
     """Which runs of ``campaign`` have a file in ``folder`` and which not (a finished run's
     checkpoint is spent: deleted); the strata the latter need that the cache lacks, or
     lacks the P-wave speed of under one of their laws."""
+    from ..io.equilibria import equilibria_limit
     from ..scenes.impact.stages import stratum_is_ready
 
+    shared = equilibria_limit() > 0.0  # (0: nothing kept, nothing to share)
     done, todo, strata = [], [], {}
     for run in campaign.runs():
         finished = tasks.run_path(folder, run.key).exists()
         (done if finished else todo).append(run)
         if finished:
             tasks.checkpoint_path(folder, run.key).unlink(missing_ok=True)
+    groups = {}
     for run in todo:
-        if run.model == "dem-fe" and not stratum_is_ready(run.scene):
+        if run.model != "dem-fe":
+            continue
+        groups.setdefault(_equilibrium_group(run.scene), []).append(run.scene)
+        if not stratum_is_ready(run.scene):
             laws = strata.setdefault(_stratum_key(run.scene), {})
             laws.setdefault(str(run.scene.law), run.scene)
-    return Plan(done, todo, {k: list(v.values()) for k, v in strata.items()})
+    return Plan(done, todo, {k: list(v.values()) for k, v in strata.items()},
+                {g: scenes[0] for g, scenes in groups.items() if shared and len(scenes) > 1})
 
 
 def _stratum_key(scene) -> str:
     from ..io.packings import cache_key
 
     return cache_key(scene.pluviation().parameters(), scene.seed)
+
+
+def _equilibrium_group(scene) -> str:
+    """The runs whose stage iii is the same: their stratum and settings
+    (:func:`~rockimpact.scenes.impact.stages.equilibrium_settings`)."""
+    from ..io.packings import cache_key
+    from ..scenes.impact.stages import equilibrium_settings
+
+    return cache_key(equilibrium_settings(scene), scene.seed)
 
 
 def execute(campaign: Campaign, folder, workers: int | None = None,
@@ -159,8 +185,9 @@ def _has_dashboard(client) -> bool:
 
 def _submit_and_wait(client, todo: Plan, every: float | None, folder: Path, cache: str,
                      outcome: Outcome, progress: bool, say) -> None:
-    """Submit the stratum tasks, then the runs (each after its stratum's task, checkpoints
-    every ``every`` [s]), and gather them as they finish."""
+    """Submit the stratum tasks, then the shared stages iii (each after its stratum's task),
+    then the runs (each after its stage iii's task, or its stratum's; checkpoints every
+    ``every`` [s]), and gather them as they finish."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -168,10 +195,19 @@ def _submit_and_wait(client, todo: Plan, every: float | None, folder: Path, cach
     strata = {key: client.submit(tasks.prepare_stratum, scenes, cache, threads,
                                  key=f"stratum-{key}", retries=1, priority=10, pure=False)
               for key, scenes in todo.strata.items()}
+    # below the runs': a worker takes the runs a finished stage iii made ready before it
+    # starts another (depth first: a kept state is read before others push it out)
+    equilibria = {group: client.submit(tasks.prepare_equilibrium, scene, cache,
+                                       strata.get(_stratum_key(scene)), threads,
+                                       key=f"equilibrium-{group}", priority=-1, pure=False)
+                  for group, scene in todo.equilibria.items()}
     futures = {}
     for run in todo.todo:
-        stratum = strata.get(_stratum_key(run.scene)) if run.model == "dem-fe" else None
-        futures[client.submit(tasks.run, run, str(folder), cache, stratum, every, threads,
+        after = None
+        if run.model == "dem-fe":
+            after = (equilibria.get(_equilibrium_group(run.scene))
+                     or strata.get(_stratum_key(run.scene)))
+        futures[client.submit(tasks.run, run, str(folder), cache, after, every, threads,
                               key=run.key, retries=1, pure=False)] = run
     bar = tqdm(total=len(futures) + len(todo.done), initial=len(todo.done), unit="run",
                desc="campaign", disable=not progress)
@@ -192,13 +228,19 @@ def _submit_and_wait(client, todo: Plan, every: float | None, folder: Path, cach
             bar.update()
     except KeyboardInterrupt:
         outcome.interrupted = True
-        client.cancel(list(futures) + list(strata.values()))
+        client.cancel(list(futures) + list(strata.values()) + list(equilibria.values()))
     finally:
         bar.close()
     if outcome.interrupted:
         say(f"campaign: interrupted; every finished run is kept ({len(outcome.ran)} of them "
             "finished now), rerun the same command to do the rest")
     outcome.pluviated = [k for k, f in strata.items() if f.status == "finished"]
+    for future in equilibria.values():
+        if future.status == "finished":
+            done = future.result()
+            outcome.equilibria += [done["key"]] if done["key"] else []
+            for text in done["warnings"]:
+                say(f"campaign: {text}")
 
 
 @contextlib.contextmanager

@@ -1,5 +1,6 @@
 """What a campaign's workers do: prepare one stratum in the shared cache (its pluviation and
-its P-wave speed under each law that impacts it), and run one run into its own file,
+its P-wave speed under each law that impacts it), keep the end of the stage iii that several
+runs share in it, and run one run into its own file,
 ``DIR/runs/<key>.h5`` (written under a temporary name, then renamed, so a file under its
 final name is a finished run), its progress in ``DIR/logs/<key>.log``."""
 
@@ -57,10 +58,36 @@ def prepare_stratum(scenes: list, cache: str, threads: int | None = None) -> str
     return stratum.key
 
 
-def run(spec: Run, folder: str, cache: str, stratum: str | None = None,
+def prepare_equilibrium(scene, cache: str, after: str | None = None,
+                        threads: int | None = None) -> dict:
+    """Run stage iii of ``scene`` and keep its end in the cache ``cache`` (for the runs that
+    share its stratum and settings, :mod:`rockimpact.io.equilibria`), with at most
+    ``threads`` threads, as the runs have; ``after`` (the key a stratum task returned) only
+    orders it after that task. It never fails: a stage iii that does (or is not kept) leaves
+    each run to do its own, which then fails or not on its own. Returns {"key": the kept
+    state's key, "" if none, "warnings"}."""
+    import dataclasses
+
+    from ..parallel import at_most
+    from ..scenes.impact.stages import prepare
+
+    with warnings.catch_warnings(record=True) as caught, cache_at(cache), at_most(threads):
+        warnings.simplefilter("always")
+        try:  # (one run's field_every is checked against the step by that run)
+            stages = prepare(dataclasses.replace(scene, field_every=0.0)).stages
+            key = stages["equilibrium_key"] if stages.get("equilibrium_kept") else ""
+        except Exception as error:  # noqa: BLE001 - said; each run then tries its own
+            warnings.warn(f"the shared stage iii failed ({type(error).__name__}: {error}); "
+                          "each of its runs does its own", RuntimeWarning, stacklevel=1)
+            key = ""
+    return {"key": key, "warnings": [str(w.message) for w in caught]}
+
+
+def run(spec: Run, folder: str, cache: str, after: str | None = None,
         checkpoint_every: float | None = None, threads: int | None = None) -> dict:
     """Run ``spec`` and write ``DIR/runs/<key>.h5``, its progress in ``DIR/logs/<key>.log``;
-    ``stratum`` (the key a stratum task returned) only orders it after that task. A DEM-FE
+    ``after`` (the key a stratum or equilibrium task returned) only orders it after that
+    task. A DEM-FE
     run writes its checkpoint every ``checkpoint_every`` [s] of simulated time, and goes on
     from the one it finds (a task that died). Its kernels use at most ``threads`` threads
     (Numba's count is set per calling thread, and a worker whose process imported Numba

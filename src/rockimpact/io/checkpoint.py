@@ -64,14 +64,38 @@ def _module_attribute(module: str, name: str):
     return getattr(importlib.import_module(module), name)
 
 
-def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -1) -> Path:
+class _NamingPickler(_Pickler):
+    """A :class:`_Pickler` that notes the modules of the classes and functions it pickles by
+    name (their code is not in the pickle: whoever reads it gets the module's of then)."""
+
+    def __init__(self, file, **kwargs):
+        super().__init__(file, **kwargs)
+        self.modules = set()
+
+    def reducer_override(self, obj):
+        if isinstance(obj, (type, types.FunctionType, types.BuiltinFunctionType)):
+            self.modules.add(getattr(obj, "__module__", None) or "")
+        return super().reducer_override(obj)
+
+
+def pickled(state: dict) -> tuple[bytes, set]:
+    """``state`` pickled as a checkpoint holds it, and the modules of the classes and
+    functions it names."""
+    buffer = io.BytesIO()
+    pickler = _NamingPickler(buffer, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.dump(state)
+    return buffer.getvalue(), pickler.modules
+
+
+def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -1,
+                     blob: bytes | None = None) -> Path:
     """Write ``state`` (a dict that holds ``sim`` and whatever the run needs to go on) to
-    ``path``; returns the path."""
+    ``path`` (``blob``: the state already :func:`pickled`); returns the path."""
     from ..parallel import threading_report
     from .results import provenance
 
-    buffer = io.BytesIO()
-    _Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(state)
+    if blob is None:
+        blob, _ = pickled(state)
     path = Path(path)
     with written_whole(path) as tmp, h5py.File(tmp, "w") as f:
         report = threading_report()
@@ -83,7 +107,7 @@ def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -
         p = sim.particles
         for name in ("position", "velocity", "angular_velocity"):
             f.create_dataset(f"grains/{name}", data=getattr(p, name))
-        f.create_dataset("state", data=np.frombuffer(buffer.getbuffer(), dtype=np.uint8))
+        f.create_dataset("state", data=np.frombuffer(blob, dtype=np.uint8))
     return path
 
 

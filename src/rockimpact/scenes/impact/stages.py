@@ -278,6 +278,10 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     state as it goes. With ``reuse_equilibrium`` the end of stage iii is read from the
     cache where a run of the same settings kept it (:func:`equilibrium_key_of`), and kept
     there otherwise; ``stages["equilibrium_cached"]`` says which."""
+    from ...io.equilibria import equilibria_limit, read_equilibrium
+
+    if reuse_equilibrium:
+        equilibria_limit()  # a bad $ROCKIMPACT_EQUILIBRIA_GB is said before any work
     stages = {}
     start = _time.perf_counter()
     # ii. the stratum (cached), in the box's coordinates, then moved under z = 0
@@ -285,16 +289,12 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
     packing, report = stratum.packing.copy(), stratum.report
     stages["stratum_seconds"] = _time.perf_counter() - start
     stages["stratum_cached"] = stratum.source != "pluviated"
-    from ...io.equilibria import equilibria_limit, read_equilibrium
-
-    if reuse_equilibrium:
-        equilibria_limit()  # a bad $ROCKIMPACT_EQUILIBRIA_GB is said before stage iii
     t0 = _time.perf_counter()
     key = equilibrium_key_of(scene, stratum, backend) if reuse_equilibrium else None
     kept = read_equilibrium(key) if key else None
     if kept is not None:
         return _from_kept(kept["prepared"], scene, stratum, {**stages, "equilibrium_key": key},
-                          t0)
+                          t0, progress)
     impedance = stratum_impedance(scene, stratum, backend)
     b, depth = scene.dem_width, scene.dem_depth
     packing.position -= np.array([0.5 * b, 0.5 * b, depth])
@@ -319,45 +319,60 @@ def prepare(scene: ImpactScene, progress: bool = False, backend: str = "numba",
                   checkpoints, keep_as=key)
 
 
-def equilibrium_key_of(scene: ImpactScene, stratum: Stratum, backend: str) -> str:
+def equilibrium_key_of(scene: ImpactScene, stratum: Stratum, backend: str) -> str | None:
     """The key under which the end of ``scene``'s stage iii on ``stratum`` is kept
     (:func:`~rockimpact.io.equilibria.equilibrium_key`): the scene's values less
-    :data:`LAUNCH_KEYS`, the stratum's grains, the backend and this process's thread count
-    (a reduction's order may move the ledgers' last bits)."""
-    from ...io.equilibria import equilibrium_key
+    :data:`LAUNCH_KEYS`, the stratum (its grains, its cache key and report: a file's stratum
+    brings its own density and wave speed), the backend and this process's thread count (a
+    reduction's order may move the ledgers' last bits). None where the scene's far-field
+    backend is built by other code than rockimpact's (a user's, whose code is not in the
+    key): its stage iii is never kept."""
+    from ...io.equilibria import equilibrium_key, foreign_modules
     from ...parallel import threading_report
 
-    settings = {k: v for k, v in scene.identity().items() if k not in LAUNCH_KEYS}
+    build = far_field_backend(scene.farfield).build
+    if foreign_modules([getattr(build, "__module__", None) or ""]):
+        return None
+
+    settings = {**equilibrium_settings(scene), "stratum_key": stratum.key,
+                "stratum_report": stratum.report}
     return equilibrium_key(settings, stratum.packing, backend, threading_report()["threads"])
 
 
-def _keep(prepared: Prepared, until, key: str) -> bool:
-    """Keep the end of stage iii under ``key``; False where the limit keeps nothing or a
-    component cannot be pickled (a class defined in a script run as ``__main__``: it cannot
-    be imported by name again), as for a checkpoint."""
-    import pickle
+def equilibrium_settings(scene: ImpactScene) -> dict:
+    """The scene's values that stages i-iii read: its identity less :data:`LAUNCH_KEYS`."""
+    return {k: v for k, v in scene.identity().items() if k not in LAUNCH_KEYS}
 
+
+def _keep(prepared: Prepared, until, key: str) -> bool:
+    """Keep the end of stage iii under ``key``
+    (:func:`~rockimpact.io.equilibria.keep_equilibrium`); whether it was kept."""
     from ...io.equilibria import keep_equilibrium
 
     sim, scene = prepared.sim, prepared.scene
     state = {"phase": "equilibrium", "sim": sim, "prepared": prepared, "until": until}
-    try:
-        return keep_equilibrium(key, state, sim, scene.to_toml(), scene.seed) is not None
-    except (pickle.PicklingError, AttributeError, TypeError):
-        return False
+    return keep_equilibrium(key, state, sim, scene.to_toml(), scene.seed) is not None
 
 
 def _from_kept(prepared: Prepared, scene: ImpactScene, stratum: Stratum, stages: dict,
-               t0: float) -> Prepared:
+               t0: float, progress: bool = False) -> Prepared:
     """Stages iv and v of ``scene`` from the end of stage iii that another run kept (its
     ``prepared``): the scene, the stratum's source and the stages' reports are this run's,
     stage iii's steps and settling the kept one's."""
+    import sys
+
+    from ...io.equilibria import equilibrium_path
+
     _check_field_every(scene, prepared.sim.dt)
     prepared.scene = scene
     prepared.stratum["source"] = stratum.source
     kept = {k: v for k, v in prepared.stages.items() if k.startswith("equilibrium_")}
-    prepared.stages = {**kept, **stages, "equilibrium_cached": True,
+    prepared.stages = {**kept, **stages, "equilibrium_cached": True, "equilibrium_kept": True,
                        "equilibrium_seconds": _time.perf_counter() - t0}
+    if progress:
+        print(f"stage iii: its end read from {equilibrium_path(stages['equilibrium_key'])}, "
+              "kept by a run of the same stratum and settings (--fresh-equilibrium runs it "
+              "again)", file=sys.stderr, flush=True)
     prepared.sim.apply(*impact_operations(scene, prepared.staged))
     return prepared
 
