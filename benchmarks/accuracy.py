@@ -93,10 +93,14 @@ def _finite(x) -> bool:
 
 def _cost(rows) -> dict:
     """The mean cost of the runs ``rows``: stage iii and the impact's wall seconds and
-    particle-steps, and the grains."""
+    particle-steps, and the grains. A run that read its stage iii from a kept state counts
+    what it took the run that computed it."""
     rows = list(rows)
-    return {"seconds_per_run": _mean([r["seconds"] + r["stages.equilibrium_seconds"]
-                                      for r in rows]),
+
+    def stage_iii(r):
+        return r.get("stages.equilibrium_seconds_computed", r["stages.equilibrium_seconds"])
+
+    return {"seconds_per_run": _mean([r["seconds"] + stage_iii(r) for r in rows]),
             "particle_steps_per_run": _mean([r["n_grains"] * (r["steps"]
                                                               + r["stages.equilibrium_steps"])
                                              for r in rows]),

@@ -6,8 +6,8 @@ Runs the coupled impact (stratum from the cache, pluviated the first time) and t
 standard 25k bed for ``--raw-steps`` steps, and prints one JSON line: the impact's steps,
 seconds and time per phase (``phase_seconds``, also per step in ms), its
 ``coupled_psteps_per_s`` (grains x steps / seconds), the bed's ``raw_psteps_per_s``, their
-``ratio``, stage iii's steps and seconds, a_z,peak and u_z,max (so a faster run shows it
-computes the same impact).
+``ratio``, stage iii's steps and seconds (computed, not read from a kept state), a_z,peak
+and u_z,max (so a faster run shows it computes the same impact).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def run(scale: str = "demo", farfield: str = "fe", raw_steps: int = 2000) -> dic
     from rockimpact.scenes import impact as im
 
     scene = im.ImpactScene.from_dict({"farfield": farfield}, scale=scale)
-    prepared = im.prepare(scene)
+    prepared = im.prepare(scene, reuse_equilibrium=False)  # stage iii timed, not read
     stages = prepared.stages
     result = im.run(scene, prepared=prepared)
     r, s = result.report, result.summary

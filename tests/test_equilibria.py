@@ -56,6 +56,8 @@ def test_a_run_from_the_kept_equilibrium_gives_the_fresh_runs_tables_bit_for_bit
     assert key == first.prepared.stages["equilibrium_key"]
     assert equilibrium_path(key).is_file()
     assert again.prepared.stages["equilibrium_steps"] == fresh.prepared.stages["equilibrium_steps"]
+    assert (again.prepared.stages["equilibrium_seconds_computed"]
+            == first.prepared.stages["equilibrium_seconds"])  # what it cost, for the map
     assert again.prepared.scene.height == 2.5 and again.report["stratum"]["source"] == "cache"
     assert again.summary.a_z_peak_g != first.summary.a_z_peak_g  # another launch indeed
     assert not _tables_differ(again, fresh)

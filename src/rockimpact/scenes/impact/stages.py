@@ -358,7 +358,8 @@ def _from_kept(prepared: Prepared, scene: ImpactScene, stratum: Stratum, stages:
                t0: float, progress: bool = False) -> Prepared:
     """Stages iv and v of ``scene`` from the end of stage iii that another run kept (its
     ``prepared``): the scene, the stratum's source and the stages' reports are this run's,
-    stage iii's steps and settling the kept one's."""
+    stage iii's steps and settling the kept one's (``equilibrium_seconds``: the read's,
+    ``equilibrium_seconds_computed``: what stage iii took the run that kept it)."""
     import sys
 
     from ...io.equilibria import equilibrium_path
@@ -368,7 +369,8 @@ def _from_kept(prepared: Prepared, scene: ImpactScene, stratum: Stratum, stages:
     prepared.stratum["source"] = stratum.source
     kept = {k: v for k, v in prepared.stages.items() if k.startswith("equilibrium_")}
     prepared.stages = {**kept, **stages, "equilibrium_cached": True, "equilibrium_kept": True,
-                       "equilibrium_seconds": _time.perf_counter() - t0}
+                       "equilibrium_seconds": _time.perf_counter() - t0,
+                       "equilibrium_seconds_computed": kept["equilibrium_seconds"]}
     if progress:
         print(f"stage iii: its end read from {equilibrium_path(stages['equilibrium_key'])}, "
               "kept by a run of the same stratum and settings (--fresh-equilibrium runs it "
