@@ -144,29 +144,30 @@ def overstress(V, H, M, vm, width, rho_c, sliding, p):
 
 
 @kernel
-def overstress_slopes(V, H, M, vm, width, rho_c, p):
-    """:func:`overstress` off the sliding branch with its derivatives with respect to
-    Q = (V, H, M): (F, n_v, n_s, n_r, dF/dQ (3), dn/dQ (9, row i = n_i), exact). With
-    u = (xi, h, m) = (V/V_M, H/(mu V_M), M/(psi B V_M)), r = |(h, m)|/xi, the gradient
-    f = (xi phi(r), w(r) h/mu, w(r) m/psi), w = 2 r_e/root, phi = 2 beta (1 - t) r_e^2/t
-    - w r^2, t = r_e^(1/beta), and n = f/|f|, so dn = (I - n n^T) df/|f|. ``exact`` is False
-    on the branches where F or n is a constant or a limit (xi <= 0, r = 0, outside the
-    cone, |f| = 0): the caller differentiates there by finite differences."""
+def overstress_derivatives(nv, ns, nr, V, H, M, vm, width, rho_c, p):
+    """The derivatives of the overstress F and of the direction ``n`` = (n_v, n_s, n_r) that
+    :func:`overstress` (off the sliding branch) gives at Q = (V, H, M), with respect to Q:
+    (dF/dQ (3), dn/dQ (9, row i = n_i), exact). With u = (xi, h, m) = (V/V_M, H/(mu V_M),
+    M/(psi B V_M)), r = |(h, m)|/xi, the gradient f = (xi phi(r), w(r) h/mu, w(r) m/psi), w = 2 r_e/root,
+    phi = 2 beta (1 - t) r_e^2/t - w r^2, t = r_e^(1/beta), and n = f/|f|, so
+    dn = (I - n n^T) df/|f|. ``exact`` is False on the branches where F or n is a constant
+    or a limit (xi <= 0, r = 0, outside the cone, |f| = 0): the caller differentiates there
+    by finite differences. (Apart from :func:`overstress`, so that a Newton iterate pays for
+    the derivatives only where it needs the next Jacobian.)"""
     z3 = (0.0, 0.0, 0.0)
     z9 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
     mu, psi, beta, tip = p[P_MU], p[P_PSI], p[P_BETA], p[P_TIP]
     xi = V / vm
     h = H / (mu * vm)
     m = M / (psi * width * vm)
     rr = math.sqrt(h * h + m * m)
     if xi <= 0.0 or rr == 0.0:
-        return F, nv, ns, nr, z3, z9, False
+        return z3, z9, False
     r = rr / xi
     root = math.sqrt(r * r + tip * tip)
     r_e = r * r / (root + tip)  # sqrt(r^2 + r0^2) - r0, as in overstress
     if r_e <= 0.0 or r_e >= 1.0:
-        return F, nv, ns, nr, z3, z9, False
+        return z3, z9, False
     w = 2.0 * r_e / root
     dre = r / root                              # d r_e / d r
     dw = 2.0 * r * tip / (root * root * root)   # d w / d r
@@ -186,7 +187,7 @@ def overstress_slopes(V, H, M, vm, width, rho_c, p):
     f_m = w * m / psi
     norm = math.sqrt(f_xi * f_xi + f_h * f_h + f_m * f_m)
     if norm == 0.0:
-        return F, nv, ns, nr, z3, z9, False
+        return z3, z9, False
     slope = xi / ((1.0 - t) * (1.0 - t) * rho_c) * dt  # dF/dr at fixed xi
     dF = ((1.0 / ((1.0 - t) * rho_c) + slope * r_u[0]) * u_q[0], slope * r_u[1] * u_q[1],
           slope * r_u[2] * u_q[2])
@@ -205,7 +206,17 @@ def overstress_slopes(V, H, M, vm, width, rho_c, p):
           (d_xi[2] - nv * nd[2]) * inv,
           (d_h[0] - ns * nd[0]) * inv, (d_h[1] - ns * nd[1]) * inv, (d_h[2] - ns * nd[2]) * inv,
           (d_m[0] - nr * nd[0]) * inv, (d_m[1] - nr * nd[1]) * inv, (d_m[2] - nr * nd[2]) * inv)
-    return F, nv, ns, nr, dF, dn, True
+    return dF, dn, True
+
+
+@kernel
+def overstress_slopes(V, H, M, vm, width, rho_c, p):
+    """:func:`overstress` off the sliding branch with its derivatives with respect to
+    Q = (V, H, M): (F, n_v, n_s, n_r, dF/dQ (3), dn/dQ (9, row i = n_i), exact), from
+    :func:`overstress_derivatives`."""
+    F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
+    dF, dn, exact = overstress_derivatives(nv, ns, nr, V, H, M, vm, width, rho_c, p)
+    return F, nv, ns, nr, dF, dn, exact
 
 
 @kernel
@@ -408,13 +419,15 @@ def newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J,
     the flow direction at the returned Q."""
     scale = math.sqrt(Vtr * Vtr + Htr * Htr + (Mtr / width) ** 2)
     x = np.empty(4)
-    F, nv, ns, nr, dF, dn, exact = overstress_slopes(V, H, M, vm, width, rho_c, p)
+    F, nv, ns, nr = overstress(V, H, M, vm, width, rho_c, False, p)
     g = plastic_speed(max(Fs, 0.0), width, radius, p)
     r = flow_residual(V, H, M, Fs, F, nv, ns, nr, g, Vtr, Htr, Mtr, k1, k2, k3, width, scale)
     norm = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2 + r[3] ** 2)
     for _ in range(MAX_NEWTON):
         if norm <= p[P_TOL]:
             return V, H, M, Fs, nv, ns, nr, True
+        # the slopes at the iterate, only now that it needs a step (the converged one none)
+        dF, dn, exact = overstress_derivatives(nv, ns, nr, V, H, M, vm, width, rho_c, p)
         if exact:
             exact_jacobian(nv, ns, nr, dF, dn, g, plastic_speed_slope(max(Fs, 0.0), width,
                                                                       radius, p),
@@ -431,7 +444,7 @@ def newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J,
         for _ls in range(30):
             Vn, Hn, Mn = V + step * x[0], H + step * x[1], M + step * x[2]
             Fn = max(Fs + step * x[3], 0.0)
-            Ft, mv, ms, mr, dFt, dnt, exact_t = overstress_slopes(Vn, Hn, Mn, vm, width, rho_c, p)
+            Ft, mv, ms, mr = overstress(Vn, Hn, Mn, vm, width, rho_c, False, p)
             gt = plastic_speed(Fn, width, radius, p)
             q = flow_residual(Vn, Hn, Mn, Fn, Ft, mv, ms, mr, gt, Vtr, Htr, Mtr, k1, k2, k3,
                               width, scale)
@@ -443,7 +456,7 @@ def newton4(V, H, M, Fs, Vtr, Htr, Mtr, k1, k2, k3, vm, width, rho_c, radius, J,
         if not ok:
             return V, H, M, Fs, nv, ns, nr, False
         V, H, M, Fs, r, norm = Vn, Hn, Mn, Fn, q, trial
-        F, nv, ns, nr, dF, dn, exact, g = Ft, mv, ms, mr, dFt, dnt, exact_t, gt
+        F, nv, ns, nr, g = Ft, mv, ms, mr, gt
     return V, H, M, Fs, nv, ns, nr, norm <= p[P_TOL]
 
 
