@@ -100,7 +100,7 @@ def plan(campaign: Campaign, folder) -> Plan:
     checkpoint is spent: deleted); the strata the latter need that the cache lacks, or
     lacks the P-wave speed of under one of their laws."""
     from ..io.equilibria import equilibria_limit
-    from ..scenes.impact.stages import stratum_is_ready
+    from ..scenes.impact.stages import equilibrium_may_be_kept, stratum_is_ready
 
     shared = equilibria_limit() > 0.0  # (0: nothing kept, nothing to share)
     done, todo, strata = [], [], {}
@@ -113,7 +113,8 @@ def plan(campaign: Campaign, folder) -> Plan:
     for run in todo:
         if run.model != "dem-fe":
             continue
-        groups.setdefault(_equilibrium_group(run.scene), []).append(run.scene)
+        if equilibrium_may_be_kept(run.scene):
+            groups.setdefault(_equilibrium_group(run.scene), []).append(run.scene)
         if not stratum_is_ready(run.scene):
             laws = strata.setdefault(_stratum_key(run.scene), {})
             laws.setdefault(str(run.scene.law), run.scene)

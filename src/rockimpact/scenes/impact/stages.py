@@ -327,16 +327,23 @@ def equilibrium_key_of(scene: ImpactScene, stratum: Stratum, backend: str) -> st
     reduction's order may move the ledgers' last bits). None where the scene's far-field
     backend is built by other code than rockimpact's (a user's, whose code is not in the
     key): its stage iii is never kept."""
-    from ...io.equilibria import equilibrium_key, foreign_modules
+    from ...io.equilibria import equilibrium_key
     from ...parallel import threading_report
 
-    build = far_field_backend(scene.farfield).build
-    if foreign_modules([getattr(build, "__module__", None) or ""]):
+    if not equilibrium_may_be_kept(scene):
         return None
-
     settings = {**equilibrium_settings(scene), "stratum_key": stratum.key,
                 "stratum_report": stratum.report}
     return equilibrium_key(settings, stratum.packing, backend, threading_report()["threads"])
+
+
+def equilibrium_may_be_kept(scene: ImpactScene) -> bool:
+    """Whether the scene's far-field backend is built by rockimpact's code (or its
+    libraries'): another's is not in the key, so its stage iii is never kept."""
+    from ...io.equilibria import foreign_modules
+
+    build = far_field_backend(scene.farfield).build
+    return not foreign_modules([getattr(build, "__module__", None) or ""])
 
 
 def equilibrium_settings(scene: ImpactScene) -> dict:
