@@ -19,7 +19,6 @@ from .dem.ledger import EnergyBudget, GrainLedger
 from .dem.neighbours import NeighbourList
 from .dem.walls import FacetWall, Plane
 from .errors import ParameterError, TimeStepError, check_positive
-from .flags import NO_ROTATION
 from .progress import ProgressBar
 from .roles import ContactLaw, Coupler, FarField, FarFieldEnergy, NodalLoads, Operation, Recorder
 from .state import BlockState, ContactState, ParticleState, read_only
@@ -381,8 +380,9 @@ class Simulation:
         the planes). Called after rebuilds and after operations fire."""
         p = self.particles
         self.integrator.refresh(p)
-        self.forces.refresh(rotate=bool(np.any((p.flags & NO_ROTATION) == 0)))
-        self.contacts.fit_pair_force(p)
+        rotate = p.may_rotate()
+        self.forces.refresh(rotate=rotate)
+        self.contacts.fit_pair_force(rotate)
 
     def _rebuild(self, old_ids: np.ndarray | None = None) -> None:
         """Rebuild every neighbour list (grains are re-sorted: row-indexed caches follow);

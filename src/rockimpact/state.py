@@ -134,6 +134,10 @@ class ParticleState:
     def copy(self) -> "ParticleState":
         return ParticleState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
+    def may_rotate(self) -> bool:
+        """Whether any grain may rotate (lacks :data:`NO_ROTATION`)."""
+        return bool(np.any((self.flags & NO_ROTATION) == 0))
+
     def view(self) -> "ParticleState":
         """Read-only views of every field (what recorders see)."""
         return ParticleState(**{f.name: read_only(getattr(self, f.name)) for f in fields(self)})
@@ -265,15 +269,16 @@ class ContactState:
         return int(self.partners.shape[0])
 
     @staticmethod
-    def pair_force_columns(particles: ParticleState) -> int:
-        """The columns of ``pair_force`` for ``particles``: 6, or 3 where none rotates."""
-        return 6 if np.any((particles.flags & NO_ROTATION) == 0) else 3
+    def pair_force_columns(rotate: bool) -> int:
+        """The columns of ``pair_force``: 6, or 3 where no grain may rotate (``rotate``
+        False, :meth:`ParticleState.may_rotate`)."""
+        return 6 if rotate else 3
 
-    def fit_pair_force(self, particles: ParticleState) -> None:
-        """Give ``pair_force`` the torque columns once a grain may rotate (an operation
-        cleared NO_ROTATION since the last rebuild); the forces stay, the torques start at
-        zero (the next step computes them)."""
-        columns = self.pair_force_columns(particles)
+    def fit_pair_force(self, rotate: bool) -> None:
+        """Give ``pair_force`` the torque columns once a grain may rotate (``rotate``: an
+        operation cleared NO_ROTATION since the last rebuild); the forces stay, the torques
+        start at zero (the next step computes them)."""
+        columns = self.pair_force_columns(rotate)
         if self.pair_force.shape[1] < columns:
             wide = np.zeros((self.pair_force.shape[0], columns))
             wide[:, :self.pair_force.shape[1]] = self.pair_force

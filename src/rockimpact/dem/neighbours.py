@@ -117,8 +117,8 @@ class NeighbourList:
             contacts.shear = carry_history(old_pair_keys, old_pairs[2],
                                            _pair_keys(ids, contacts.pair_rows(), partners, base))
             contacts.active = np.any(contacts.shear != 0.0, axis=1).astype(np.uint8)
-        contacts.pair_force = np.zeros((partners.shape[0],
-                                        ContactState.pair_force_columns(particles)))
+        columns = ContactState.pair_force_columns(particles.may_rotate())
+        contacts.pair_force = np.zeros((partners.shape[0], columns))
         contacts.reference_position = pos.copy()
 
         new_facets = []
