@@ -613,7 +613,8 @@ def main(argv=None) -> int:
                     "the same machine, backend and threads)")
     im.add_argument("--fresh-equilibrium", action="store_true", help="run stage iii even "
                     "where a run of the same stratum and settings kept its end in the cache "
-                    "(a run that reads it gives the same tables, bit for bit)")
+                    "(a run that reads it gives the same tables, bit for bit), and keep "
+                    "nothing")
     im.add_argument("--json", action="store_true", help="print the summary as JSON")
     im.add_argument("--quiet", action="store_true", help="no progress bar")
     im.add_argument("--out", default="results/impact", help="output folder")

@@ -42,7 +42,13 @@ class _Pickler(pickle.Pickler):
     """Pickles what the components hold of the code by name: the kernel modules (their
     backends), a law's compiled force kernels, compiled functions of a module. (Numba
     pickles a compiled function by value, and one read back compiles again, for seconds to
-    minutes; by name, it is the one this process has, or loads from Numba's cache.)"""
+    minutes; by name, it is the one this process has, or loads from Numba's cache.) Notes
+    in ``modules`` the modules of the code it names (classes, functions, modules, compiled
+    functions): their code is not in the pickle, whoever reads it gets theirs of then."""
+
+    def __init__(self, file, **kwargs):
+        super().__init__(file, **kwargs)
+        self.modules = set()
 
     def reducer_override(self, obj):
         from numba.core.dispatcher import Dispatcher
@@ -50,13 +56,17 @@ class _Pickler(pickle.Pickler):
         from ..dem import kernels
 
         if isinstance(obj, types.ModuleType):
+            self.modules.add(obj.__name__)
             return importlib.import_module, (obj.__name__,)
         if isinstance(obj, kernels.ContactKernels) and kernels.for_law_class(obj.law_class) is obj:
             return kernels.for_law_class, (obj.law_class,)
         if isinstance(obj, Dispatcher):
             module, name = obj.py_func.__module__, obj.py_func.__name__
             if getattr(importlib.import_module(module), name, None) is obj:
+                self.modules.add(module)
                 return _module_attribute, (module, name)
+        if isinstance(obj, (type, types.FunctionType, types.BuiltinFunctionType)):
+            self.modules.add(getattr(obj, "__module__", None) or "")
         return NotImplemented
 
 
@@ -64,25 +74,11 @@ def _module_attribute(module: str, name: str):
     return getattr(importlib.import_module(module), name)
 
 
-class _NamingPickler(_Pickler):
-    """A :class:`_Pickler` that notes the modules of the classes and functions it pickles by
-    name (their code is not in the pickle: whoever reads it gets the module's of then)."""
-
-    def __init__(self, file, **kwargs):
-        super().__init__(file, **kwargs)
-        self.modules = set()
-
-    def reducer_override(self, obj):
-        if isinstance(obj, (type, types.FunctionType, types.BuiltinFunctionType)):
-            self.modules.add(getattr(obj, "__module__", None) or "")
-        return super().reducer_override(obj)
-
-
 def pickled(state: dict) -> tuple[bytes, set]:
     """``state`` pickled as a checkpoint holds it, and the modules of the classes and
     functions it names."""
     buffer = io.BytesIO()
-    pickler = _NamingPickler(buffer, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler = _Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL)
     pickler.dump(state)
     return buffer.getvalue(), pickler.modules
 

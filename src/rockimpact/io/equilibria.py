@@ -55,23 +55,15 @@ SOURCES = sources_digest(Path(__file__).resolve().parent.parent)
 
 
 def code_digest() -> str:
-    """SHA-256 of rockimpact's sources (:data:`SOURCES`) and of the versions of Python,
-    NumPy, SciPy, Numba and scikit-fem, and the CPU the kernels are compiled for."""
-    import platform
-
-    import numba
-    import scipy
+    """SHA-256 of rockimpact's sources (:data:`SOURCES`), the versions and CPU of
+    :func:`~rockimpact.io.results.provenance` (its commit left out: the sources say more,
+    uncommitted edits included) and scikit-fem's version."""
     import skfem
 
-    try:
-        import llvmlite.binding as llvm
+    from .results import provenance
 
-        cpu = numba.config.CPU_NAME or llvm.get_host_cpu_name()
-    except (ImportError, AttributeError):
-        cpu = "unknown"
-    facts = {"sources": SOURCES, "python": platform.python_version(), "numpy": np.__version__,
-             "scipy": scipy.__version__, "numba": numba.__version__,
-             "skfem": getattr(skfem, "__version__", ""), "cpu": f"{platform.machine()} {cpu}"}
+    facts = {k: v for k, v in provenance().items() if k != "git_commit"}
+    facts.update(sources=SOURCES, skfem_version=getattr(skfem, "__version__", ""))
     return hashlib.sha256(json.dumps(facts, sort_keys=True).encode()).hexdigest()
 
 

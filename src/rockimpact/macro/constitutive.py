@@ -148,9 +148,9 @@ def overstress_derivatives(nv, ns, nr, V, H, M, vm, width, rho_c, p):
     """The derivatives of the overstress F and of the direction ``n`` = (n_v, n_s, n_r) that
     :func:`overstress` (off the sliding branch) gives at Q = (V, H, M), with respect to Q:
     (dF/dQ (3), dn/dQ (9, row i = n_i), exact). With u = (xi, h, m) = (V/V_M, H/(mu V_M),
-    M/(psi B V_M)), r = |(h, m)|/xi, the gradient f = (xi phi(r), w(r) h/mu, w(r) m/psi), w = 2 r_e/root,
-    phi = 2 beta (1 - t) r_e^2/t - w r^2, t = r_e^(1/beta), and n = f/|f|, so
-    dn = (I - n n^T) df/|f|. ``exact`` is False on the branches where F or n is a constant
+    M/(psi B V_M)), r = |(h, m)|/xi, the gradient f = (xi phi(r), w(r) h/mu, w(r) m/psi),
+    w = 2 r_e/root, phi = 2 beta (1 - t) r_e^2/t - w r^2, t = r_e^(1/beta), and n = f/|f|,
+    so dn = (I - n n^T) df/|f|. ``exact`` is False on the branches where F or n is a constant
     or a limit (xi <= 0, r = 0, outside the cone, |f| = 0): the caller differentiates there
     by finite differences. (Apart from :func:`overstress`, so that a Newton iterate pays for
     the derivatives only where it needs the next Jacobian.)"""
