@@ -107,7 +107,10 @@ def spring_dashpot_slider(f_el, delta, u, kt, coef, q, ct, mu, nx, ny, nz, vx, v
     f_d = dashpot_force(u, delta, coef, q, dt, second_order)
     fn = f_el + f_d
     e_damp = f_d * u * dt
-    if delta <= 0.0:
+    if delta <= 0.0 or (mu == 0.0 and sx == 0.0 and sy == 0.0 and sz == 0.0):
+        # apart, or frictionless without a spring to release (a deposition, stage iii):
+        # the slider would slip at a cap of zero, leaving no force, spring or friction
+        # work, at the cost of about 40 % of a frictionless pair's step
         return -fn * nx, -fn * ny, -fn * nz, 0.0, 0.0, 0.0, 0.0, e_damp
     tx = vx - vn * nx
     ty = vy - vn * ny
