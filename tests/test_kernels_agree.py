@@ -79,7 +79,7 @@ def test_pair_and_gather_kernels_agree(law, rotate):
         pn = np.array([[0.0, 0, 0]])
         e2 = f.gather_kick(v, w, pos, radius, mass, 1 / mass, 1 / (0.4 * mass * radius**2),
                            np.zeros(n, np.uint8), force, torque, t_offsets, t_pairs, pf, pn,
-                           np.array([[0.0, 0, 1]]), plane_shear,
+                           np.array([[0.0, 0, 1]]), plane_shear, np.ones((n, 1), np.uint8),
                            law.kernel_parameters("rigid"), np.zeros((1, 3)), np.zeros((1, 3)),
                            False, np.array([0, 0, -9.81]), DT, rotate, vel_p,
                            law.has_dashpots(), law.damps_near_touch())

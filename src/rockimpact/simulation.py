@@ -272,6 +272,8 @@ class Simulation:
         self._planes = list(planes)
         self.forces.planes = self._planes
         self.contacts.plane_shear = np.zeros((len(self.particles), len(self._planes), 3))
+        # every grain looks at the new planes until the next rebuild marks those within reach
+        self.contacts.plane_near = np.ones(self.contacts.plane_shear.shape[:2], dtype=np.uint8)
         self.refresh()
 
     @property
@@ -389,7 +391,7 @@ class Simulation:
         ``old_ids``: the ids the lists refer to, where grains came or went
         (:meth:`~rockimpact.dem.neighbours.NeighbourList.rebuild`)."""
         self.neighbours.rebuild(self.particles, self.contacts, self.facet_walls, self.block,
-                                old_ids)
+                                old_ids, self.forces.plane_geometry())
         self.refresh()
 
     # ------------------------------------------------------------------ the loop

@@ -241,6 +241,12 @@ class ContactState:
         ``t_pairs[t_offsets[j]:t_offsets[j + 1]]`` (race-free gather).
     plane_shear : (n, n_planes, 3) float array
         Tangential history of each grain against each plane [m].
+    plane_near : (n, n_planes) uint8 array
+        1 where the grain was within its radius plus the skin of the plane at the last
+        rebuild, or held a spring with it; the force kernels look at those (grain, plane)
+        alone. A grain moves less than half the skin between rebuilds, so one left out can
+        neither touch its plane nor hold a spring with it. Every grain is marked
+        (:meth:`planes_near`) until a rebuild that knows the planes.
     block_grains : (K,) int64 array
         Candidate grains of the block contact list.
     block_shear : (K, 3) float array
@@ -259,6 +265,7 @@ class ContactState:
     t_offsets: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
     t_pairs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     plane_shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    plane_near: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.uint8))
     block_grains: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     block_shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     facets: list = field(default_factory=list)
@@ -267,6 +274,15 @@ class ContactState:
     @property
     def n_pairs(self) -> int:
         return int(self.partners.shape[0])
+
+    def planes_near(self) -> np.ndarray:
+        """:attr:`plane_near`, or every grain marked where it does not fit ``plane_shear``
+        (the planes or grains changed since the last rebuild; a state pickled before it
+        existed)."""
+        near = getattr(self, "plane_near", None)
+        if near is None or near.shape != self.plane_shear.shape[:2]:
+            near = self.plane_near = np.ones(self.plane_shear.shape[:2], dtype=np.uint8)
+        return near
 
     @staticmethod
     def pair_force_columns(rotate: bool) -> int:

@@ -71,8 +71,12 @@ class ContactForces:
         #: Whether the law has dashpots, which read the velocities predicted at the end of
         #: the step (:class:`~rockimpact.dem.integrator.VelocityVerlet`)
         self.dashpots = bool(law.has_dashpots())
-        self._plane_point = np.array([q.point for q in self.planes]).reshape(-1, 3)
-        self._plane_normal = np.array([q.normal for q in self.planes]).reshape(-1, 3)
+        self._plane_point, self._plane_normal = self.plane_geometry()
+
+    def plane_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """The planes' points [m] and unit normals, (n_planes, 3) each."""
+        return (np.array([q.point for q in self.planes]).reshape(-1, 3),
+                np.array([q.normal for q in self.planes]).reshape(-1, 3))
 
     def add_external(self, n_grains: int) -> None:
         """Size the external-load buffers for a block or walls added to a running scene."""
@@ -128,7 +132,8 @@ class ContactForces:
         return self.kernels.gather_kick(
             p.velocity, p.angular_velocity, p.position, p.radius, p.mass, inv_mass,
             inv_inertia, p.flags, p.force, p.torque, c.t_offsets, c.t_pairs, c.pair_force,
-            self._plane_point, self._plane_normal, c.plane_shear, self._P_rigid,
+            self._plane_point, self._plane_normal, c.plane_shear, c.planes_near(),
+            self._P_rigid,
             self.ext_force, self.ext_torque, self.external, gravity, dt, self.rotate,
             vel_p, self.dashpots, self._near)
 

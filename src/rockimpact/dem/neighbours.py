@@ -7,7 +7,8 @@ At a rebuild (largest grain displacement > skin/2 since the last one):
 2. the half list (i, j > i) of pairs closer than r_i + r_j + skin is built from the 27
    surrounding cells, with its transposed index for the race-free gather;
 3. the block (kept out of the grid: it is ~10 grains wide) gets the grains within
-   R + r + block_skin; facet walls get the grains within r + skin of each triangle;
+   R + r + block_skin; facet walls get the grains within r + skin of each triangle, and
+   the planes are marked for the grains within r + skin of them (or holding a spring);
 4. every tangential history is carried to the new lists: a pair's by the old rows of its
    two grains (a Numba kernel), a facet's and the block's by grain ids.
 """
@@ -27,6 +28,22 @@ def _pair_keys(ids: np.ndarray, rows: np.ndarray, partners: np.ndarray,
     """One key per pair from its grains' ids (``base`` > every id)."""
     a, b = ids[rows], ids[partners]
     return np.minimum(a, b) * base + np.maximum(a, b)
+
+
+def planes_within_reach(position, radius, plane_point, plane_normal, skin, plane_shear):
+    """:attr:`~rockimpact.state.ContactState.plane_near`: 1 where grain i lies within
+    r_i + ``skin`` [m] of plane w (positions [m], radii [m], the planes' points [m] and unit
+    normals, ``plane_shear`` (n, n_planes, 3) [m]) or holds a spring with it."""
+    near = np.empty(plane_shear.shape[:2], dtype=np.uint8)
+    for w in range(near.shape[1]):
+        (px, py, pz), (nx, ny, nz) = plane_point[w], plane_normal[w]
+        # column by column (NumPy's reductions over the short axis of (n, 3) are slow)
+        dist = ((position[:, 0] - px) * nx + (position[:, 1] - py) * ny
+                + (position[:, 2] - pz) * nz)
+        sprung = ((plane_shear[:, w, 0] != 0.0) | (plane_shear[:, w, 1] != 0.0)
+                  | (plane_shear[:, w, 2] != 0.0))
+        near[:, w] = (dist < radius + skin) | sprung
+    return near
 
 
 class CellGrid:
@@ -78,11 +95,14 @@ class NeighbourList:
         self.grid: CellGrid | None = None
 
     def rebuild(self, particles: ParticleState, contacts: ContactState, facet_walls, block,
-                old_ids: np.ndarray | None = None) -> None:
+                old_ids: np.ndarray | None = None, planes=None) -> None:
         """Re-sort the grains and rebuild every list, carrying the histories. ``old_ids``:
         the ids of the rows the lists refer to, where grains came or went since they were
         built (their ``plane_shear`` already follows the new rows); the histories are then
-        carried by ids, and those of grains that went are dropped."""
+        carried by ids, and those of grains that went are dropped. ``planes``: (points,
+        unit normals) of the planes [m], (n_planes, 3) each, whose grains within reach are
+        marked (:attr:`~rockimpact.state.ContactState.plane_near`); without them every
+        grain is."""
         k = self.kernels
         same_grains = old_ids is None and contacts.offsets.shape[0] == len(particles) + 1
         ids = particles.ids if old_ids is None else old_ids
@@ -120,6 +140,11 @@ class NeighbourList:
         columns = ContactState.pair_force_columns(particles.may_rotate())
         contacts.pair_force = np.zeros((partners.shape[0], columns))
         contacts.reference_position = pos.copy()
+        if planes is not None and contacts.plane_shear.shape[0] == len(particles):
+            contacts.plane_near = planes_within_reach(pos, radius, *planes, self.skin,
+                                                      contacts.plane_shear)
+        else:
+            contacts.plane_near = np.ones(contacts.plane_shear.shape[:2], dtype=np.uint8)
 
         new_facets = []
         for w_index, wall in enumerate(facet_walls):

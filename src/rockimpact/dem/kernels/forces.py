@@ -148,14 +148,17 @@ def pair_forces(pos, vel, omega, radius, mass, offsets, partners, shear, pf, act
 
 
 def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, force, torque,
-                t_offsets, t_pairs, pf, plane_point, plane_normal, plane_shear,
+                t_offsets, t_pairs, pf, plane_point, plane_normal, plane_shear, plane_near,
                 P_rigid, ext_force, ext_torque, has_ext, gravity, dt, rotate, vel_p, predicted,
                 near):
     """Resultant on every grain, then the second half-kick v += dt/2 F/m.
 
     ``force``/``torque`` hold the row share of the pairs (:func:`pair_forces`); this adds the
     partners' share through the transposed index, the planes, the external loads
-    (``ext_force``/``ext_torque``, consumed and zeroed) and gravity.
+    (``ext_force``/``ext_torque``, consumed and zeroed) and gravity. A plane is looked at
+    only for the grains that ``plane_near`` marks (:attr:`ContactState.plane_near
+    <rockimpact.state.ContactState.plane_near>`): the others hold no spring with it and
+    cannot reach it before the next rebuild.
 
     Returns (friction, damping) energy of the plane contacts of this step [J] and a
     checksum (sum of v.v and w.w after the kick), not finite as soon as any grain is not.
@@ -184,6 +187,8 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
                 ty += pf[p, 4]
                 tz += pf[p, 5]
         for w in range(n_planes):
+            if not plane_near[i, w]:
+                continue
             nwx, nwy, nwz = plane_normal[w, 0], plane_normal[w, 1], plane_normal[w, 2]
             dist = ((pos[i, 0] - plane_point[w, 0]) * nwx + (pos[i, 1] - plane_point[w, 1]) * nwy
                     + (pos[i, 2] - plane_point[w, 2]) * nwz)
@@ -191,7 +196,6 @@ def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, for
             touching = delta > 0.0
             if not touching and not near:
                 # apart, the usual case: the spring is reset without writing over a zero
-                # (every grain meets every plane each step)
                 if (plane_shear[i, w, 0] != 0.0 or plane_shear[i, w, 1] != 0.0
                         or plane_shear[i, w, 2] != 0.0):
                     plane_shear[i, w, 0] = 0.0

@@ -118,11 +118,13 @@ def _plane_contacts(vel, omega, pos, radius, mass, plane_point, plane_normal, pl
 
 
 def gather_kick(vel, omega, pos, radius, mass, inv_mass, inv_inertia, flags, force, torque,
-                t_offsets, t_pairs, pf, plane_point, plane_normal, plane_shear,
+                t_offsets, t_pairs, pf, plane_point, plane_normal, plane_shear, plane_near,
                 P_rigid, ext_force, ext_torque, has_ext, gravity, dt, rotate, vel_p, predicted,
                 near, *, law_force):
     """Resultants (pairs' partner share, planes, external loads, gravity) and the second
-    half-kick (see the Numba twin)."""
+    half-kick (see the Numba twin). Every grain meets every plane here: ``plane_near``,
+    which lets the Numba twin skip the grains far from a plane, is not read, so that the
+    two agree only where it marks every grain that may touch a plane or holds a spring."""
     n = pos.shape[0]
     f = force + mass[:, None] * gravity[None, :]
     t = torque.copy()
