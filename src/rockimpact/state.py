@@ -275,14 +275,18 @@ class ContactState:
     def n_pairs(self) -> int:
         return int(self.partners.shape[0])
 
+    def __setstate__(self, state: dict) -> None:
+        """A state pickled before :attr:`plane_near` existed (a checkpoint of an older
+        version) marks every grain."""
+        state.setdefault("plane_near", np.ones(state["plane_shear"].shape[:2], dtype=np.uint8))
+        self.__dict__.update(state)
+
     def planes_near(self) -> np.ndarray:
         """:attr:`plane_near`, or every grain marked where it does not fit ``plane_shear``
-        (the planes or grains changed since the last rebuild; a state pickled before it
-        existed)."""
-        near = getattr(self, "plane_near", None)
-        if near is None or near.shape != self.plane_shear.shape[:2]:
-            near = self.plane_near = np.ones(self.plane_shear.shape[:2], dtype=np.uint8)
-        return near
+        (the grains changed since the last rebuild)."""
+        if self.plane_near.shape != self.plane_shear.shape[:2]:
+            self.plane_near = np.ones(self.plane_shear.shape[:2], dtype=np.uint8)
+        return self.plane_near
 
     @staticmethod
     def pair_force_columns(rotate: bool) -> int:

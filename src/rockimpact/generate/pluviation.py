@@ -135,8 +135,7 @@ class _Hopper(Operation):
         """Grains of the lattice whose bottom is below it are released [m]: half a grain
         above the landed grains' top."""
         p = particles
-        landed = ((p.flags & FIXED) == 0) & (np.sum(p.velocity**2, axis=1)
-                                             < self.landed_speed**2)
+        landed = ((p.flags & FIXED) == 0) & (_speed_squared(p) < self.landed_speed**2)
         top = float(np.max(p.position[landed, 2] + p.radius[landed])) if landed.any() else 0.0
         return top + self.gap
 
@@ -169,11 +168,18 @@ class _Hopper(Operation):
         p.flags[release] &= np.uint8(0xFF ^ FIXED)
 
 
+def _speed_squared(particles) -> np.ndarray:
+    """|v|^2 of every grain [m2/s2], column by column (NumPy's sum over the short axis of
+    an (n, 3) array is several times slower; the three squares are summed in its order)."""
+    v = particles.velocity
+    return v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]
+
+
 def _mean_kinetic_energy(particles) -> float:
     """The grains' mean translational kinetic energy [J] (what the lock and the settling
     criterion compare)."""
     p = particles
-    return 0.5 * float(np.mean(p.mass * np.sum(p.velocity**2, axis=1)))
+    return 0.5 * float(np.mean(p.mass * _speed_squared(p)))
 
 
 def doubling_time(height: float, law, particles) -> float:
@@ -377,17 +383,17 @@ class Pluviation(Generator):
 
     def estimate(self, seed: int) -> tuple[int, float]:
         """(grains, seconds): how many grains :meth:`generate` rains for ``seed``, and roughly
-        how long it takes on two cores, t ~ 1.38 N (2.5 ms + N 60 ns) (fitted to 10,937
-        grains in 35 s and 140,775 in 26 min on a 2-vCPU AMD EPYC in a slow hour, 2026-12-17,
-        by algorithm 3; algorithm 4 took 1.35-1.43 times as long on the demo's box,
-        2026-12-19; the deeper the box, the longer each grain falls); Hertz-Mindlin grains
+        how long it takes on two cores, t ~ N (2.3 ms + N 35 ns) (fitted to 12,722 grains in
+        35 s and 140,835 in 17 min on a 2-vCPU AMD EPYC in a slow hour, 2026-12-25, since
+        frictionless contacts skip the slider and the planes look at the grains within
+        reach; the deeper the box, the longer each grain falls); Hertz-Mindlin grains
         take as many more steps as their critical step is shorter than the linear law's; a
         soft rain takes about 0.25 + 0.75 sqrt(rain_stiffness) of the steps (the rain is
         three quarters of them: 0.61 measured at 0.25 and 0.78 at 0.5 on the demo's box,
         0.57-0.58 at 0.25 on the 4 m cube), each a little cheaper (the hopper's queue)."""
         lx, ly, lz = (float(v) for v in self.size)
         n = len(self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, np.random.default_rng(seed)))
-        seconds = 1.38 * n * (2.5e-3 + 6e-8 * n)
+        seconds = n * (2.3e-3 + 3.5e-8 * n)
         if self.young is not None:  # as many more steps as Hertz's step is shorter
             r = 0.5 * self.psd.d_min
             m = 4.0 / 3.0 * math.pi * r**3 * self.density

@@ -14,6 +14,12 @@ step [m/s] (below)::
     F_t = -k_t s - c_t t   while |F_t| <= mu max(f_n, 0)      (sticking)
     F_t = -k_t s, |F_t| = mu max(f_n, 0)                     (sliding: the spring follows the cap)
 
+A frictionless contact (mu = 0) slides at a cap of zero: no tangential force and no spring
+are left, and one that holds no spring dissipates nothing, so the Numba slider returns the
+normal force at once there (a deposition at mu0 = 0, the impact's stage iii: about 40 % of
+such a pair's work); a spring loaded at an earlier friction is released into the friction
+ledger as the general path does.
+
 **The normal dashpot is second order** (:func:`dashpot_force`). Velocity Verlet evaluates
 the force at t + dt, where only the half-step velocity v(t + dt/2) is known; a dashpot
 fed with it lags by half a step, first order in dt: at the default step the rebound of a
