@@ -67,14 +67,18 @@ def test_the_version_is_printed(capsys):
 def test_an_impact_that_must_pluviate_says_so_and_how_long_before_it_starts(tmp_path,
                                                                              monkeypatch, capsys):
     """Without a cached stratum the paper scale says, before any work, that it rains about
-    150,000 grains for roughly 40 minutes; a cached stratum says nothing."""
+    150,000 grains and for how long by the estimate (the 4 m cube took 17-22 minutes here on
+    2026-12-25); a cached stratum says nothing."""
     from rockimpact import cli
     from rockimpact.scenes import impact as im
 
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
     cli._announce_pluviation(im.ImpactScene())
     err = capsys.readouterr().err
-    assert "pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly 39 min" in err
+    _, seconds = im.ImpactScene().pluviation().estimate(1)
+    assert 10 * 60 < seconds < 40 * 60
+    assert (f"pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly "
+            f"{seconds / 60:.0f} min") in err
     monkeypatch.setattr("rockimpact.io.packings.is_cached", lambda *a: True)
     cli._announce_pluviation(im.ImpactScene())
     assert capsys.readouterr().err == ""

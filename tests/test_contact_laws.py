@@ -250,26 +250,36 @@ def test_hertz_block_on_a_fixed_grain_uses_rigid_moduli(backend):
 
 
 @pytest.mark.parametrize("loaded", [False, True])
-def test_a_frictionless_slider_releases_its_spring_into_the_friction_ledger(loaded):
+@pytest.mark.parametrize("second_order", [False, True])
+@pytest.mark.parametrize("delta", [1e-4, -1e-6])
+def test_a_frictionless_slider_releases_its_spring_into_the_friction_ledger(loaded,
+                                                                           second_order, delta):
     """At mu = 0 the slider slips at a cap of zero: no tangential force, no spring left.
     A spring loaded at an earlier friction (friction lowered) is released and its energy
     k_t s.s / 2, with the spring's work over the step, is friction; without a spring
-    nothing is dissipated. The Numba slider (which skips the tangential work when there is
-    no spring to release) and its NumPy twin agree."""
+    nothing is dissipated but by the normal dashpot. The Numba slider (which skips the
+    tangential work when there is no spring to release) and its NumPy twin agree on every
+    output, with both dashpots, in contact and within a step of it (``delta`` <= 0)."""
     from rockimpact.dem.laws.slider import (spring_dashpot_slider,
                                             spring_dashpot_slider_reference)
 
-    kt, dt, f_el, delta = 2.0e6, 1e-5, 50.0, 1e-4
+    kt, coef, ct, dt, u = 2.0e6, 40.0, 20.0, 1e-5, 0.2  # [N/m], [N s/m], [N s/m], [s], [m/s]
+    f_el = 2.0e8 * max(delta, 0.0)  # [N]
     n, v = np.array([0.0, 0.0, 1.0]), np.array([0.3, -0.2, 0.1])  # [-], [m/s]
     s = np.array([1e-6, 2e-6, 0.0]) if loaded else np.zeros(3)  # [m], in the tangent plane
     t = v - v.dot(n) * n
-    expected = 0.5 * kt * s.dot(t) * dt + 0.5 * kt * s.dot(s) if loaded else 0.0
-    fx, fy, fz, sx, sy, sz, e_fric, _ = spring_dashpot_slider(
-        f_el, delta, 0.0, kt, 0.0, 0.0, 0.0, 0.0, *n, *v, *s, dt, False)
-    force, spring, e_fric_ref, _ = spring_dashpot_slider_reference(
-        np.array([f_el]), np.array([delta]), np.zeros(1), np.array([kt]), np.zeros(1), 0.0,
-        np.zeros(1), 0.0, n[None], v[None], s[None], dt, False)
-    for f, sp, e in (((fx, fy, fz), (sx, sy, sz), e_fric), (force[0], spring[0], e_fric_ref)):
-        np.testing.assert_allclose(f, -f_el * n, rtol=0, atol=1e-12)
-        np.testing.assert_array_equal(np.abs(sp), 0.0)
+    released = loaded and delta > 0
+    expected = 0.5 * kt * s.dot(t) * dt + 0.5 * kt * s.dot(s) if released else 0.0
+    fx, fy, fz, sx, sy, sz, e_fric, e_damp = spring_dashpot_slider(
+        f_el, delta, u, kt, coef, 0.0, ct, 0.0, *n, *v, *s, dt, second_order)
+    force, spring, e_fric_ref, e_damp_ref = spring_dashpot_slider_reference(
+        np.array([f_el]), np.array([delta]), np.array([u]), np.array([kt]), np.array([coef]),
+        0.0, np.array([ct]), 0.0, n[None], v[None], s[None], dt, second_order)
+    np.testing.assert_allclose(force[0], force[0].dot(n) * n, rtol=0, atol=1e-12)  # normal
+    np.testing.assert_allclose((fx, fy, fz), force[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(np.abs([sx, sy, sz]), 0.0)
+    np.testing.assert_array_equal(np.abs(spring[0]), 0.0)
+    for e in (e_fric, e_fric_ref):
         assert e == pytest.approx(expected, rel=1e-12, abs=1e-300)
+    assert e_damp == pytest.approx(e_damp_ref, rel=1e-12, abs=1e-300)
+    assert (e_damp != 0.0) == (delta > 0 or second_order)  # the normal dashpot worked

@@ -5,7 +5,7 @@ import pytest
 
 from rockimpact import LinearCoulomb, HertzMindlin
 from rockimpact.dem import kernels, reference
-from rockimpact.dem.neighbours import CellGrid
+from rockimpact.dem.neighbours import CellGrid, planes_within_reach
 
 
 def test_closest_point_on_triangle():
@@ -44,13 +44,17 @@ DT = 2e-4
 
 @pytest.mark.parametrize("law", [LinearCoulomb(kn_over_d=90e6, friction=0.3, restitution=0.6),
                                  LinearCoulomb(kn_over_d=90e6, friction=0.3),
+                                 LinearCoulomb(kn_over_d=90e6, friction=0.0, restitution=0.6),
                                  HertzMindlin(young=1e8, poisson=0.3, friction=0.3, restitution=0.7)])
 @pytest.mark.parametrize("rotate", [True, False])
 def test_pair_and_gather_kernels_agree(law, rotate):
     """Dense random overlaps with spin and old springs (slip and stick), and pairs about to
     touch; a plane with old springs on grains touching it and apart from it: same forces,
     torques, springs (the planes' too) and energies. Without rotation the compiled kernels
-    take the pair buffer's 3 force columns alone, the reference all 6."""
+    take the pair buffer's 3 force columns alone, the reference all 6. The compiled gather
+    looks at the plane for the grains a rebuild would mark alone (within r + skin, or
+    sprung), the reference at every grain; a frictionless law releases the old springs and
+    skips the slider where there are none."""
     rng = np.random.default_rng(2)
     n = 300
     pos = rng.random((n, 3)) * 0.5
@@ -76,10 +80,12 @@ def test_pair_and_gather_kernels_agree(law, rotate):
                           law.damps_near_touch())
         t_offsets, t_pairs = k.transpose_pairs(offsets, partners)
         v, w, plane_shear = vel.copy(), omega.copy(), plane_shear0.copy()
-        pn = np.array([[0.0, 0, 0]])
+        pn, normal = np.array([[0.0, 0, 0]]), np.array([[0.0, 0, 1]])
+        marks = planes_within_reach(pos, radius, pn, normal, 0.01, plane_shear0)
+        assert 0 < marks.sum() < n
         e2 = f.gather_kick(v, w, pos, radius, mass, 1 / mass, 1 / (0.4 * mass * radius**2),
                            np.zeros(n, np.uint8), force, torque, t_offsets, t_pairs, pf, pn,
-                           np.array([[0.0, 0, 1]]), plane_shear, np.ones((n, 1), np.uint8),
+                           normal, plane_shear, marks,
                            law.kernel_parameters("rigid"), np.zeros((1, 3)), np.zeros((1, 3)),
                            False, np.array([0, 0, -9.81]), DT, rotate, vel_p,
                            law.has_dashpots(), law.damps_near_touch())

@@ -244,9 +244,10 @@ class ContactState:
     plane_near : (n, n_planes) uint8 array
         1 where the grain was within its radius plus the skin of the plane at the last
         rebuild, or held a spring with it; the force kernels look at those (grain, plane)
-        alone. A grain moves less than half the skin between rebuilds, so one left out can
-        neither touch its plane nor hold a spring with it. Every grain is marked
-        (:meth:`planes_near`) until a rebuild that knows the planes.
+        alone. A grain moves at most half the skin between rebuilds (and less than a skin in
+        one step, as the pair list assumes), so one left out can neither touch its plane,
+        nor come within a step's approach of it, nor hold a spring with it. Every grain is
+        marked (:meth:`planes_near`) until a rebuild that knows the planes.
     block_grains : (K,) int64 array
         Candidate grains of the block contact list.
     block_shear : (K, 3) float array
@@ -265,7 +266,7 @@ class ContactState:
     t_offsets: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
     t_pairs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     plane_shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
-    plane_near: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.uint8))
+    plane_near: np.ndarray | None = None
     block_grains: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     block_shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     facets: list = field(default_factory=list)
@@ -284,7 +285,7 @@ class ContactState:
     def planes_near(self) -> np.ndarray:
         """:attr:`plane_near`, or every grain marked where it does not fit ``plane_shear``
         (the grains changed since the last rebuild)."""
-        if self.plane_near.shape != self.plane_shear.shape[:2]:
+        if self.plane_near is None or self.plane_near.shape != self.plane_shear.shape[:2]:
             self.plane_near = np.ones(self.plane_shear.shape[:2], dtype=np.uint8)
         return self.plane_near
 
@@ -310,6 +311,7 @@ class ContactState:
 
     def view(self) -> "ContactState":
         """Read-only views of every list and history (what recorders see)."""
+        self.planes_near()
         out = {f.name: read_only(getattr(self, f.name)) for f in fields(self) if f.name != "facets"}
         facets = [FacetContacts(*(read_only(getattr(fc, f.name)) for f in fields(fc)))
                   for fc in self.facets]

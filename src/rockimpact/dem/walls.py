@@ -18,18 +18,22 @@ from ..errors import ParameterError
 @dataclass
 class Plane:
     """An infinite, fixed plane through ``point`` [m] with unit ``normal`` pointing into the
-    grains' side."""
+    grains' side (both read-only: a plane is changed by assigning ``Simulation.planes``)."""
 
     point: np.ndarray
     normal: np.ndarray
 
     def __post_init__(self):
-        self.point = np.asarray(self.point, dtype=np.float64).reshape(3)
+        self.point = np.array(self.point, dtype=np.float64).reshape(3)
         n = np.asarray(self.normal, dtype=np.float64).reshape(3)
         length = np.linalg.norm(n)
         if not length > 0:
             raise ParameterError(f"plane normal must be non-zero, got {n}")
         self.normal = n / length
+        # fixed: the grains far from it look at it again only at a rebuild
+        # (ContactState.plane_near), so it cannot be moved in place
+        self.point.flags.writeable = False
+        self.normal.flags.writeable = False
 
 
 def box_planes(lo, hi, top: bool = False) -> list[Plane]:

@@ -14,8 +14,8 @@ step [m/s] (below)::
     F_t = -k_t s - c_t t   while |F_t| <= mu max(f_n, 0)      (sticking)
     F_t = -k_t s, |F_t| = mu max(f_n, 0)                     (sliding: the spring follows the cap)
 
-A frictionless contact (mu = 0) slides at a cap of zero: no tangential force and no spring
-are left, and one that holds no spring dissipates nothing, so the Numba slider returns the
+A frictionless contact (mu = 0, k_t > 0) slides at a cap of zero: no tangential force and no
+spring are left, and one that holds no spring dissipates nothing, so the Numba slider returns the
 normal force at once there (a deposition at mu0 = 0, the impact's stage iii: about 40 % of
 such a pair's work); a spring loaded at an earlier friction is released into the friction
 ledger as the general path does.
@@ -113,10 +113,11 @@ def spring_dashpot_slider(f_el, delta, u, kt, coef, q, ct, mu, nx, ny, nz, vx, v
     f_d = dashpot_force(u, delta, coef, q, dt, second_order)
     fn = f_el + f_d
     e_damp = f_d * u * dt
-    if delta <= 0.0 or (mu == 0.0 and sx == 0.0 and sy == 0.0 and sz == 0.0):
+    if delta <= 0.0 or (mu == 0.0 and kt > 0.0 and sx == 0.0 and sy == 0.0 and sz == 0.0):
         # apart, or frictionless without a spring to release (a deposition, stage iii):
         # the slider would slip at a cap of zero, leaving no force, spring or friction
-        # work, at the cost of about 40 % of a frictionless pair's step
+        # work, at the cost of about 40 % of a frictionless pair's step (with k_t = 0 it
+        # would stick instead, its spring growing without a force: left to the general path)
         return -fn * nx, -fn * ny, -fn * nz, 0.0, 0.0, 0.0, 0.0, e_damp
     tx = vx - vn * nx
     ty = vy - vn * ny
