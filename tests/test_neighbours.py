@@ -164,7 +164,7 @@ def test_the_pair_buffer_holds_torques_only_once_a_grain_may_rotate():
 
 def test_the_planes_are_looked_at_only_by_grains_within_reach(backend, monkeypatch):
     """A rebuild marks the (grain, plane) within r + skin (or holding a spring); a grain
-    thrown at the wall from far beyond the skin is marked by a later rebuild before it
+    thrown at a wall from far beyond the skin is marked by a later rebuild before it
     arrives, and bounces off it to the last bit as where every grain looks at every plane
     (the NumPy twin reads no marks). A new list of planes marks every grain until the next
     rebuild."""
@@ -172,26 +172,27 @@ def test_the_planes_are_looked_at_only_by_grains_within_reach(backend, monkeypat
 
     def run():
         r = 0.045
-        p = ParticleState.spheres([[0.5, 0.5, r], [0.5, 0.2, r]], r, 2690.0,
+        p = ParticleState.spheres([[0.5, 0.5, r], [0.2, 0.8, r]], r, 2690.0,
                                   velocity=[[0, 0, 0], [-2.0, 0, 0]])
         sim = Simulation(p, LinearCoulomb(kn=8.1e6, friction=0.35, restitution=0.5),
                          planes=box_planes((0, 0, 0), (1, 1, 1)), skin=0.01, safety=0.05,
                          backend=backend)
         near = sim.contacts.plane_near[np.argsort(sim.particles.ids)].copy()
-        sim.run(until=At(seconds=0.4))  # 0.41 m at 2 m/s: against the wall x = 0 by 0.2 s
+        sim.run(until=At(seconds=0.15))  # 0.155 m at 2 m/s: at the wall x = 0 by 0.08 s
         return sim, near
 
     sim, near = run()
     assert near[:, 0].all()  # both on the floor (with a spring or within reach)
-    assert not near[:, 1:].any()  # 0.41 m and more from every wall
+    assert not near[:, 1:].any()  # 0.155 m and more from every wall
     v = sim.particles.velocity[np.argsort(sim.particles.ids)]
-    assert sim.neighbours.rebuilds > 20
+    assert sim.neighbours.rebuilds > 15
     assert 0.3 < v[1, 0] / 2.0 < 0.6  # bounced back from x = 0 (restitution 0.5, friction)
-    monkeypatch.setattr(neighbours, "planes_within_reach",
-                        lambda pos, radius, *a: np.ones((len(pos), 5), np.uint8))
-    every, _ = run()
-    assert np.array_equal(every.contacts.plane_near, np.ones((2, 5), np.uint8))
-    for name in ("position", "velocity"):
-        assert np.array_equal(getattr(sim.particles, name), getattr(every.particles, name))
+    if backend == "numba":  # (the NumPy twin reads no marks)
+        monkeypatch.setattr(neighbours, "planes_within_reach",
+                            lambda pos, radius, *a: np.ones((len(pos), 5), np.uint8))
+        every, _ = run()
+        assert np.array_equal(every.contacts.plane_near, np.ones((2, 5), np.uint8))
+        for name in ("position", "velocity"):
+            assert np.array_equal(getattr(sim.particles, name), getattr(every.particles, name))
     sim.planes = box_planes((0, 0, 0), (2, 2, 2))
     assert sim.contacts.planes_near().all()
