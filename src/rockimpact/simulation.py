@@ -273,7 +273,7 @@ class Simulation:
         self.forces.planes = self._planes
         self.contacts.plane_shear = np.zeros((len(self.particles), len(self._planes), 3))
         # every grain looks at the new planes until the next rebuild marks those within reach
-        self.contacts.plane_near = np.ones(self.contacts.plane_shear.shape[:2], dtype=np.uint8)
+        self.contacts.plane_near = None
         self.refresh()
 
     @property

@@ -279,12 +279,13 @@ class ContactState:
     def __setstate__(self, state: dict) -> None:
         """A state pickled before :attr:`plane_near` existed (a checkpoint of an older
         version) marks every grain."""
-        state.setdefault("plane_near", np.ones(state["plane_shear"].shape[:2], dtype=np.uint8))
+        state.setdefault("plane_near", None)
         self.__dict__.update(state)
 
     def planes_near(self) -> np.ndarray:
-        """:attr:`plane_near`, or every grain marked where it does not fit ``plane_shear``
-        (the grains changed since the last rebuild)."""
+        """:attr:`plane_near`, every grain marked where there is none (new planes, an old
+        checkpoint) or it does not fit ``plane_shear`` (the grains changed since the last
+        rebuild)."""
         if self.plane_near is None or self.plane_near.shape != self.plane_shear.shape[:2]:
             self.plane_near = np.ones(self.plane_shear.shape[:2], dtype=np.uint8)
         return self.plane_near

@@ -140,11 +140,10 @@ class NeighbourList:
         columns = ContactState.pair_force_columns(particles.may_rotate())
         contacts.pair_force = np.zeros((partners.shape[0], columns))
         contacts.reference_position = pos.copy()
-        if planes is not None and contacts.plane_shear.shape[0] == len(particles):
-            contacts.plane_near = planes_within_reach(pos, radius, *planes, self.skin,
-                                                      contacts.plane_shear)
-        else:
-            contacts.plane_near = np.ones(contacts.plane_shear.shape[:2], dtype=np.uint8)
+        contacts.plane_near = (planes_within_reach(pos, radius, *planes, self.skin,
+                                                   contacts.plane_shear)
+                               if planes is not None
+                               and contacts.plane_shear.shape[0] == len(particles) else None)
 
         new_facets = []
         for w_index, wall in enumerate(facet_walls):

@@ -48,7 +48,7 @@ from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import (ParameterError, RockImpactError, check_fraction, check_nonnegative,
                       check_positive)
-from ..measure.sphere import measure_sphere
+from ..measure.sphere import measure_sphere, row_squared_norms
 from ..roles import Generator, Operation
 from ..simulation import Simulation
 from ..state import FIXED, ParticleState
@@ -135,7 +135,7 @@ class _Hopper(Operation):
         """Grains of the lattice whose bottom is below it are released [m]: half a grain
         above the landed grains' top."""
         p = particles
-        landed = ((p.flags & FIXED) == 0) & (_speed_squared(p) < self.landed_speed**2)
+        landed = ((p.flags & FIXED) == 0) & (row_squared_norms(p.velocity) < self.landed_speed**2)
         top = float(np.max(p.position[landed, 2] + p.radius[landed])) if landed.any() else 0.0
         return top + self.gap
 
@@ -168,18 +168,11 @@ class _Hopper(Operation):
         p.flags[release] &= np.uint8(0xFF ^ FIXED)
 
 
-def _speed_squared(particles) -> np.ndarray:
-    """|v|^2 of every grain [m2/s2], column by column (NumPy's sum over the short axis of
-    an (n, 3) array is several times slower; the three squares are summed in its order)."""
-    v = particles.velocity
-    return v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]
-
-
 def _mean_kinetic_energy(particles) -> float:
     """The grains' mean translational kinetic energy [J] (what the lock and the settling
     criterion compare)."""
     p = particles
-    return 0.5 * float(np.mean(p.mass * _speed_squared(p)))
+    return 0.5 * float(np.mean(p.mass * row_squared_norms(p.velocity)))
 
 
 def doubling_time(height: float, law, particles) -> float:

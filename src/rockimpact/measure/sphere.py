@@ -65,10 +65,16 @@ def lens_volume(d, r_big, r_small):
     return np.where(full, 4.0 / 3.0 * math.pi * r**3, np.where(none, 0.0, lens))
 
 
+def row_squared_norms(v: np.ndarray) -> np.ndarray:
+    """The squared length of every row of (n, 3) ``v`` (in the square of ``v``'s unit),
+    column by column (NumPy's reductions over the short axis of an (n, 3) array are several
+    times slower; the three squares are summed in their order, so the values are the same)."""
+    return v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]
+
+
 def _row_norms(v: np.ndarray) -> np.ndarray:
-    """|v| of every row of (n, 3) ``v``, column by column (NumPy's reductions over the short
-    axis of an (n, 3) array are several times slower; the sum is in the same order)."""
-    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+    """The length of every row of (n, 3) ``v`` (:func:`row_squared_norms`)."""
+    return np.sqrt(row_squared_norms(v))
 
 
 def _squared_distances(position: np.ndarray, center) -> np.ndarray:
