@@ -123,3 +123,130 @@ def test_bad_restarts_are_refused_before_any_work(args, message, tmp_path, capsy
     assert main(["impact", *args, "--out", str(tmp_path / "o")]) == 2
     assert re.search(message, capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------- a pluviation's checkpoint
+class _Stop(KeyboardInterrupt):
+    """What stops a pluviation after its checkpoints (as Ctrl-C would)."""
+
+
+def _stopped_after(monkeypatch, writes: int):
+    """Make the ``writes``-th checkpoint written the last: the process is stopped there."""
+    from rockimpact.io import checkpoint as ck
+
+    real, count = ck.write_checkpoint, [0]
+
+    def write_then_stop(*args, **kwargs):
+        path = real(*args, **kwargs)
+        count[0] += 1
+        if count[0] == writes:
+            raise _Stop
+        return path
+
+    monkeypatch.setattr(ck, "write_checkpoint", write_then_stop)
+
+
+def _small_pluviation():
+    from rockimpact.generate import PSD
+    from rockimpact.generate.pluviation import Pluviation
+
+    return Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17))
+
+
+@pytest.fixture(scope="module")
+def uninterrupted():
+    """The small box's packing of seed 4, made in one go, without a checkpoint."""
+    return _small_pluviation().generate(seed=4)
+
+
+def test_a_stopped_pluviation_goes_on_from_its_checkpoint_to_the_same_packing(
+        uninterrupted, tmp_path, monkeypatch):
+    """A pluviation stopped after its third checkpoint (written every 0.2 s of wall-clock
+    time) goes on from the last one to the packing and report of the run made in one go,
+    bit for bit; its seconds add up the work of both sessions, and it says where it went
+    on from."""
+    from rockimpact.io.checkpoint import read_checkpoint
+
+    plu, path = _small_pluviation(), tmp_path / "pluviating.h5"
+    with monkeypatch.context() as mp:
+        _stopped_after(mp, writes=3)
+        with pytest.raises(_Stop):
+            plu.generate(seed=4, checkpoint=path, checkpoint_every=0.2)
+    state, attrs = read_checkpoint(path)
+    assert attrs["phase"] == state["phase"] == "pluviation" and attrs["seed"] == 4
+    before = state["clock"].seconds()
+    packing, report = plu.generate(seed=4, checkpoint=path)
+    whole, whole_report = uninterrupted
+    assert 0 < report.resumed_at_step == attrs["step"] < report.steps
+    assert whole_report.resumed_at_step == -1
+    for name in ("position", "radius", "mass", "ids"):
+        assert np.array_equal(getattr(packing, name), getattr(whole, name)), name
+    differ = [k for k, v in report.as_dict().items()
+              if k not in ("seconds", "resumed_at_step") and v != whole_report.as_dict()[k]]
+    assert not differ
+    assert report.seconds > before > 0.3  # three checkpoints 0.2 s apart, then the rest
+
+
+def test_a_checkpoint_of_another_pluviation_or_run_is_refused(tmp_path, monkeypatch, capsys):
+    """Going on from a checkpoint of another seed (or other parameters) would pass off
+    another packing as this one: refused, naming both; so is an impact's checkpoint
+    given as a pluviation's, and a pluviation's given to ``impact --restart``."""
+    from dataclasses import replace
+
+    from rockimpact.cli import main
+    from rockimpact.errors import ParameterError
+
+    plu, path = _small_pluviation(), tmp_path / "pluviating.h5"
+    with monkeypatch.context() as mp:
+        _stopped_after(mp, writes=1)
+        with pytest.raises(_Stop):
+            plu.generate(seed=4, checkpoint=path, checkpoint_every=0.1)
+    with pytest.raises(ParameterError, match=r"of another pluviation \(seed 4, .*this one: "
+                                             r"seed 5"):
+        plu.generate(seed=5, checkpoint=path)
+    with pytest.raises(ParameterError, match="of another pluviation"):
+        replace(plu, fall_height=0.3).generate(seed=4, checkpoint=path)
+    assert main(["impact", "--restart", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert "is a pluviation's checkpoint, not an impact's" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+    from rockimpact import LinearCoulomb, ParticleState, Simulation
+    from rockimpact.io.checkpoint import write_checkpoint
+
+    grain = ParticleState.spheres(np.array([[0.0, 0.0, 1.0]]), np.array([0.05]), 2650.0)
+    sim = Simulation(grain, LinearCoulomb(kn_over_d=9e7))
+    write_checkpoint(path, {"sim": sim, "phase": "impact"}, sim)
+    with pytest.raises(ParameterError, match=r"is an impact's \(its impact phase\), not a "
+                                             r"pluviation's"):
+        plu.generate(seed=4, checkpoint=path)
+
+
+def test_the_cache_goes_on_from_an_interrupted_pluviation_and_then_removes_its_checkpoint(
+        uninterrupted, tmp_path, monkeypatch):
+    """cached_packing keeps a checkpoint while it pluviates: stopped, it leaves it and no
+    packing; asked again, it goes on from it to the packing made in one go, saves that
+    and removes the checkpoint. An unreadable checkpoint is set aside, with a warning, and
+    the packing made anew."""
+    from rockimpact.generate import pluviation
+    from rockimpact.io.packings import UnreadableCacheWarning, cached_packing, checkpoint_path
+
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
+    monkeypatch.setattr(pluviation, "CHECKPOINT_EVERY", 0.2)
+    plu = _small_pluviation()
+    kept = checkpoint_path(plu, 4)
+    with monkeypatch.context() as mp:
+        _stopped_after(mp, writes=2)
+        with pytest.raises(_Stop):
+            cached_packing(plu, 4)
+    assert kept.exists() and [p.name for p in tmp_path.glob("*.h5")] == [kept.name]
+    packing, report, cached = cached_packing(plu, 4)
+    assert not cached and report["resumed_at_step"] > 0 and not kept.exists()
+    assert np.array_equal(packing.position, uninterrupted[0].position)
+    assert cached_packing(plu, 4)[2]  # saved: read from the cache now
+
+    kept = checkpoint_path(plu, 5)
+    kept.write_bytes(b"not a checkpoint")
+    with pytest.warns(UnreadableCacheWarning, match="pluviating-"):
+        _, report, _ = cached_packing(plu, 5)
+    assert report["resumed_at_step"] == -1 and not kept.exists()
+    assert kept.with_name(kept.name + ".unreadable").exists()

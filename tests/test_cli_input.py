@@ -68,7 +68,8 @@ def test_an_impact_that_must_pluviate_says_so_and_how_long_before_it_starts(tmp_
                                                                              monkeypatch, capsys):
     """Without a cached stratum the paper scale says, before any work, that it rains about
     150,000 grains and for how long by the estimate (the 4 m cube took 17-22 minutes here on
-    2026-12-25); a cached stratum says nothing."""
+    2026-12-25), and whether it goes on from an interrupted one; a cached stratum says
+    nothing."""
     from rockimpact import cli
     from rockimpact.scenes import impact as im
 
@@ -79,6 +80,13 @@ def test_an_impact_that_must_pluviate_says_so_and_how_long_before_it_starts(tmp_
     assert 10 * 60 < seconds < 40 * 60
     assert (f"pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly "
             f"{seconds / 60:.0f} min") in err
+    # an interrupted pluviation's checkpoint: the run goes on from it, and says so
+    from rockimpact.io.packings import checkpoint_path
+
+    checkpoint_path(im.ImpactScene().pluviation(), 1).write_bytes(b"")
+    cli._announce_pluviation(im.ImpactScene())
+    assert ("4 x 4 x 4 m first (going on from the checkpoint of an interrupted one), roughly"
+            in capsys.readouterr().err)
     monkeypatch.setattr("rockimpact.io.packings.is_cached", lambda *a: True)
     cli._announce_pluviation(im.ImpactScene())
     assert capsys.readouterr().err == ""

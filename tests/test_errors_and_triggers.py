@@ -113,6 +113,34 @@ def test_triggers_combine():
     assert hits == [6, 9] and repr(later) == "Every(seconds=0.25, start=0.32)"
 
 
+def test_a_wall_clock_trigger_counts_wall_seconds_and_forgets_them_when_pickled(monkeypatch):
+    """WallClock(s) fires each time s seconds of wall-clock time have passed since its
+    first call or its last firing, whatever the simulated time; pickled and read back (in
+    another process, whose clock means nothing to it) it counts anew from its next call."""
+    import pickle
+    import types
+
+    from rockimpact import triggers
+
+    now = [100.0]
+    monkeypatch.setattr(triggers, "_time", types.SimpleNamespace(perf_counter=lambda: now[0]))
+    wall, sim = triggers.WallClock(10.0), None
+    fired = []
+    for t in (100.0, 105.0, 109.9, 110.0, 115.0, 125.0, 126.0):
+        now[0] = t
+        fired.append(wall(sim))
+    assert fired == [False, False, False, True, False, True, False]
+    copy = pickle.loads(pickle.dumps(wall))
+    now[0] = 1e6  # another process's clock
+    assert not copy(sim)
+    now[0] += 9.0
+    assert not copy(sim)
+    now[0] += 1.0
+    assert copy(sim)
+    with pytest.raises(ValueError, match=r"WallClock\(seconds=\) must be > 0, got 0 \[s\]"):
+        triggers.WallClock(0.0)
+
+
 def test_run_until_a_condition_and_recorders():
     """A grain falls from rest: run until it has fallen 0.1 m; free fall says
     t = sqrt(2 h / g)."""

@@ -160,8 +160,13 @@ def _restarted_scene(args):
     if given:
         raise ParameterError(f"--restart goes on with the run of its checkpoint, whose scene it "
                              f"holds: give no {', '.join(given)}")
-    text = read_checkpoint_attrs(args.restart, "--restart")["scene_file"]
-    return im.ImpactScene.from_dict(tomllib.loads(text))
+    attrs = read_checkpoint_attrs(args.restart, "--restart")
+    if attrs.get("phase") == "pluviation":
+        raise ParameterError(f"--restart {args.restart} is a pluviation's checkpoint, not an "
+                             "impact's: the pluviation goes on from it by itself when its "
+                             "stratum is asked for again (rockimpact stratum or impact with "
+                             "the same grains, box and seed)")
+    return im.ImpactScene.from_dict(tomllib.loads(attrs["scene_file"]))
 
 
 def _impact_outputs(args, out: Path, result) -> int:
@@ -287,7 +292,7 @@ def _rounded(n: int) -> int:
 def _announce_pluviation(scene) -> None:
     """Say, before it starts, that the stratum must be pluviated first and roughly how long
     that takes (it is cached for the next run)."""
-    from .io.packings import cache_folder, is_cached
+    from .io.packings import cache_folder, checkpoint_path, is_cached
 
     plu = scene.pluviation()
     if is_cached(plu, scene.seed):
@@ -295,9 +300,11 @@ def _announce_pluviation(scene) -> None:
     grains, seconds = plu.estimate(scene.seed)
     took = f"{seconds / 60:.0f} min" if seconds >= 90 else f"{seconds:.0f} s"
     box = f"{scene.dem_width:g} x {scene.dem_width:g} x {scene.dem_depth:g} m"
+    going_on = (" (going on from the checkpoint of an interrupted one)"
+                if checkpoint_path(plu, scene.seed).exists() else "")
     print(f"rockimpact impact: no stratum for this scene in the cache ({cache_folder()}): "
-          f"pluviating about {_rounded(grains):,} grains into {box} first, roughly {took} on "
-          "two cores (once; then cached)", file=sys.stderr, flush=True)
+          f"pluviating about {_rounded(grains):,} grains into {box} first{going_on}, roughly "
+          f"{took} on two cores in all (once; then cached)", file=sys.stderr, flush=True)
 
 
 def _stratum(args) -> int:

@@ -115,7 +115,14 @@ class ContactLaw(ABC):
 
 
 class Generator(ABC):
-    """Builds a :class:`~rockimpact.state.ParticleState` offline, before a run."""
+    """Builds a :class:`~rockimpact.state.ParticleState` offline, before a run.
+
+    A generator whose ``resumable`` is True also takes ``checkpoint`` (a path) in
+    :meth:`generate`: it writes its state there as it works and, given one it wrote,
+    goes on from it to the packing of the uninterrupted run."""
+
+    #: Whether :meth:`generate` takes ``checkpoint=`` and goes on from it
+    resumable = False
 
     @abstractmethod
     def generate(self, seed: int):

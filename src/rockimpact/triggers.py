@@ -9,6 +9,7 @@ They combine with ``&``, ``|`` and ``~``::
 from __future__ import annotations
 
 import math
+import time as _time
 from typing import Callable
 
 
@@ -65,6 +66,37 @@ class Every(Trigger):
         if self.steps:
             return f"Every(steps={self.steps})"
         return f"Every(seconds={self.seconds}" + (f", start={self.start})" if self.start else ")")
+
+
+class WallClock(Trigger):
+    """Fires each time another ``seconds`` [s] of wall-clock time has passed since it was
+    first asked (or last fired): for work saved against a crash, which must not depend on
+    the simulated time. Pickled, it forgets its clock: read back, it counts from its next
+    call."""
+
+    def __init__(self, seconds: float):
+        if not seconds > 0:
+            raise ValueError(f"WallClock(seconds=) must be > 0, got {seconds:g} [s]")
+        self.seconds = float(seconds)
+        self._last = None
+
+    def __call__(self, sim) -> bool:
+        now = _time.perf_counter()
+        if self._last is None:
+            self._last = now
+        elif now - self._last >= self.seconds:
+            self._last = now
+            return True
+        return False
+
+    def reset(self) -> None:
+        self._last = None
+
+    def __getstate__(self):
+        return {**self.__dict__, "_last": None}  # another process's clock means nothing
+
+    def __repr__(self) -> str:
+        return f"WallClock(seconds={self.seconds})"
 
 
 class At(Trigger):

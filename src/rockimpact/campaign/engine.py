@@ -83,12 +83,18 @@ class Plan:
         text = (f"campaign: {len(self.done) + len(self.todo)} runs ({points} point(s), {packings}, models "
                 f"{', '.join(campaign.models)}); {len(self.done)} done, {len(self.todo)} to run")
         if self.strata:
+            from ..io.packings import checkpoint_path
+
             grains, seconds = zip(*(s[0].pluviation().estimate(s[0].seed)
                                     for s in self.strata.values()))
             took = f"{max(seconds) / 60:.0f} min" if max(seconds) >= 90 else f"{max(seconds):.0f} s"
+            going_on = sum(checkpoint_path(s[0].pluviation(), s[0].seed).exists()
+                           for s in self.strata.values())
             text += (f"; {len(self.strata)} {'stratum' if len(self.strata) == 1 else 'strata'} "
                      f"to pluviate (or measure) first (the largest about {max(grains):,} "
-                     f"grains, roughly {took} on two cores)")
+                     f"grains, roughly {took} on two cores"
+                     + (f"; {going_on} going on from the checkpoint of an interrupted "
+                        "pluviation" if going_on else "") + ")")
         if self.equilibria:
             text += (f"; stage iii run once for each of {len(self.equilibria)} group(s) of runs "
                      "that share a stratum and settings")

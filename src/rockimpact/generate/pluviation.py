@@ -37,8 +37,10 @@ the settling time.
 from __future__ import annotations
 
 import math
+import sys
 import time as _time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -48,6 +50,9 @@ from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import (ParameterError, RockImpactError, check_fraction, check_nonnegative,
                       check_positive)
+from ..io.checkpoint import (Checkpoints, checkpointing, drop_checkpointers, read_checkpoint,
+                             warn_if_not_bit_for_bit)
+from ..io.packings import cache_key
 from ..measure.sphere import measure_sphere, row_squared_norms
 from ..roles import Generator, Operation
 from ..simulation import Simulation
@@ -56,6 +61,11 @@ from ..triggers import Every, When
 from .psd import PSD, realised
 
 G = constants.GRAVITY
+
+#: How often a pluviation that keeps a checkpoint writes it [s of wall-clock time]: at most
+#: this much work is lost when the process stops. The demo box's state (13.8k grains, 73k
+#: pairs) is 11 MB, written in 0.03 s, so a 4 m cube's takes about a second of ten minutes
+CHECKPOINT_EVERY = 600.0
 
 
 class SettlingError(RockImpactError):
@@ -70,7 +80,9 @@ class PluviationReport:
     bulk) [kg/m3], k0 = sigma_h/sigma_v [-], coordination [-], settling_time (simulated)
     [s], seconds (wall clock) [s], d10, d50, d60 (realised) [m], seed, steps (time steps of
     the deposition), lock_time (when the friction was raised) [s], stiff_time (when the
-    contacts reached the law's stiffness after the soft rain) [s].
+    contacts reached the law's stiffness after the soft rain) [s], resumed_at_step (the step
+    of the checkpoint the deposition went on from, -1 for none; its seconds are the work of
+    every session).
     """
 
     n_grains: int
@@ -89,6 +101,7 @@ class PluviationReport:
     steps: int = 0
     lock_time: float = float("nan")
     stiff_time: float = float("nan")
+    resumed_at_step: int = -1
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -166,6 +179,21 @@ class _Hopper(Operation):
         frozen = (p.flags & FIXED) != 0
         release = frozen & (p.position[:, 2] - p.radius <= height)
         p.flags[release] &= np.uint8(0xFF ^ FIXED)
+
+
+class _WorkClock:
+    """The wall-clock seconds a deposition has taken, over every session that went on from
+    its checkpoints: pickled, it holds the seconds so far; read back, it counts on from
+    then."""
+
+    def __init__(self, earlier: float = 0.0):
+        self.earlier, self.start = float(earlier), _time.perf_counter()
+
+    def seconds(self) -> float:
+        return self.earlier + _time.perf_counter() - self.start
+
+    def __reduce__(self):
+        return _WorkClock, (self.seconds(),)
 
 
 def _mean_kinetic_energy(particles) -> float:
@@ -394,9 +422,50 @@ class Pluviation(Generator):
                         / self.law().critical_time_step(r, m))
         return n, seconds * (0.25 + 0.75 * math.sqrt(self.rain_stiffness))
 
-    def generate(self, seed: int, progress: bool = False):
-        """(ParticleState, PluviationReport) for random ``seed``."""
-        start = _time.perf_counter()
+    #: Generators that set it go on from a checkpoint (:meth:`generate`)
+    resumable = True
+
+    def generate(self, seed: int, progress: bool = False, checkpoint=None,
+                 checkpoint_every: float | None = None):
+        """(ParticleState, PluviationReport) for random ``seed``.
+
+        ``checkpoint``: a path where the deposition's whole state is written every
+        ``checkpoint_every`` [s] of wall-clock time (:data:`CHECKPOINT_EVERY` by default).
+        If it holds one already (of the same parameters, seed and version), the deposition
+        goes on from it, to the packing of the uninterrupted run, bit for bit on the same
+        machine, backend and thread count. It is left in place:
+        :func:`~rockimpact.io.packings.cached_packing`, which keeps one for every stratum
+        it pluviates, removes it once the packing is saved."""
+        clock = _WorkClock()
+        sim, resumed_at = None, -1
+        if checkpoint is not None and Path(checkpoint).exists():
+            sim, clock, threshold = self._resume(checkpoint, seed, progress)
+            resumed_at = sim.step
+        if sim is None:
+            sim, threshold = self._deposition(seed)
+        hopper, lock = sim.operations
+
+        def settled(s):
+            if not hopper.done or lock.stiffness < 1.0 or s.step % 50:
+                return False
+            return _mean_kinetic_energy(s.particles) < threshold
+
+        # max_time as a time: a soft rain's step changes as its contacts stiffen
+        until = When(lambda s: settled(s) or s.time >= self.max_time)
+        # a checkpoint is written before the stop is asked: going on, it is asked first
+        if resumed_at < 0 or not until(sim):
+            context = {"phase": "pluviation", "key": cache_key(self.parameters(), seed),
+                       "seed": int(seed), "threshold": threshold, "clock": clock}
+            every = CHECKPOINT_EVERY if checkpoint_every is None else float(checkpoint_every)
+            saving = (None if checkpoint is None else
+                      Checkpoints(Path(checkpoint), every, clock="wall"))
+            with checkpointing(sim, saving, context, seed=seed):
+                sim.run(until=until, progress="pluviation" if progress else False)
+        return self._packing(sim, hopper, lock, threshold, seed, clock.seconds(), resumed_at)
+
+    def _deposition(self, seed: int):
+        """(the deposition's Simulation, its settling threshold [J]) at its start: the
+        hopper's lattice above the box, the hopper and the lock its operations."""
         lx, ly, lz = (float(v) for v in self.size)
         rng = np.random.default_rng(seed)
         diameters = self.psd.sample_volume(1.05 * 0.64 * lx * ly * lz, rng)
@@ -420,16 +489,35 @@ class Pluviation(Generator):
                          max_initial_overlap=0.01)
         if self.soft_rain:
             hopper.hold_back(sim)
-        threshold = self.ke_tolerance * m_g_d
+        return sim, self.ke_tolerance * m_g_d
 
-        def settled(s):
-            if not hopper.done or lock.stiffness < 1.0 or s.step % 50:
-                return False
-            return _mean_kinetic_energy(s.particles) < threshold
+    def _resume(self, checkpoint, seed: int, progress: bool):
+        """(Simulation, work clock, settling threshold [J]) of the deposition that
+        ``checkpoint`` holds, or a ParameterError if it is another's."""
+        path = Path(checkpoint)
+        state, attrs = read_checkpoint(path)
+        key = cache_key(self.parameters(), seed)
+        if state["phase"] != "pluviation" or state.get("key") != key:
+            what = (f"an impact's (its {state['phase']} phase), not a pluviation's"
+                    if state["phase"] != "pluviation" else
+                    f"of another pluviation (seed {state.get('seed')}, key {state.get('key')}; "
+                    f"this one: seed {seed}, key {key}: other parameters, or another version)")
+            raise ParameterError(f"checkpoint {path} is {what}: remove it, or name another "
+                                 "path")
+        warn_if_not_bit_for_bit(attrs)
+        sim = state["sim"]
+        drop_checkpointers(sim)
+        if progress:
+            print(f"pluviation: going on from the checkpoint {path} of {attrs['created'][:19]} "
+                  f"(step {sim.step:,}, {sim.time:.3g} s simulated, "
+                  f"{state['clock'].seconds() / 60:.0f} min of work)",
+                  file=sys.stderr, flush=True)
+        return sim, state["clock"], state["threshold"]
 
-        # max_time as a time: a soft rain's step changes as its contacts stiffen
-        sim.run(until=When(lambda s: settled(s) or s.time >= self.max_time),
-                progress="pluviation" if progress else False)
+    def _packing(self, sim, hopper, lock, threshold: float, seed: int, seconds: float,
+                 resumed_at: int):
+        """(packing, report) of the deposition that ``sim`` ran, or a SettlingError."""
+        lx, ly, lz = (float(v) for v in self.size)
         p = sim.particles
         ke = _mean_kinetic_energy(p)
         if not hopper.done or lock.stiffness < 1.0 or ke >= threshold:
@@ -438,7 +526,6 @@ class Pluviation(Generator):
                 f"per grain {ke:.3g} J against the criterion {threshold:.3g} J"
                 + ("" if hopper.done else "; grains were still in the hopper")
                 + ("" if lock.stiffness >= 1.0 else "; the contacts were still being stiffened"))
-        settling_time = sim.time
         keep = p.position[:, 2] + p.radius <= lz
         packing = ParticleState.spheres(p.position[keep], p.radius[keep], self.density,
                                         rotation=self.rotation)
@@ -450,11 +537,12 @@ class Pluviation(Generator):
             n_grains=len(packing), void_ratio=m.void_ratio, porosity=m.porosity,
             solid_fraction=1.0 - m.porosity, density=self.density * (1.0 - m.porosity),
             k0=float(0.5 * (sxx + syy) / szz) if szz else float("nan"),
-            coordination=m.coordination, settling_time=settling_time,
-            seconds=_time.perf_counter() - start, d10=d["d10"], d50=d["d50"], d60=d["d60"],
+            coordination=m.coordination, settling_time=sim.time,
+            seconds=seconds, d10=d["d10"], d50=d["d50"], d60=d["d60"],
             seed=int(seed), steps=int(sim.step),
             lock_time=float("nan") if lock.time is None else float(lock.time),
-            stiff_time=float("nan") if lock.stiff_time is None else float(lock.stiff_time))
+            stiff_time=float("nan") if lock.stiff_time is None else float(lock.stiff_time),
+            resumed_at_step=resumed_at)
         return packing, report
 
     def _spacing(self) -> float:

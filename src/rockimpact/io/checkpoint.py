@@ -1,18 +1,20 @@
-"""Checkpoints: the whole state of a run, written every T of simulated time, from which the
-run continues to the result the uninterrupted run gives, bit for bit on the same machine,
-backend and thread count.
+"""Checkpoints: the whole state of a run, written every T of simulated time (an impact's) or
+of wall-clock time (a pluviation's), from which the run continues to the result the
+uninterrupted run gives, bit for bit on the same machine, backend and thread count.
 
 Layout of ``checkpoint.h5``::
 
     /attrs      the provenance of :func:`rockimpact.io.results.provenance`, created, phase
-                (where the run stood: "equilibrium", stage iii, or "impact"), time [s],
+                (where the run stood: "equilibrium", stage iii, "impact", or
+                "pluviation", a stratum's deposition), time [s],
                 step, threads, threading_layer, backend, seed, scene_file (TOML)
     /grains/    position [m], velocity [m/s], angular_velocity [rad/s]: readable copies
     /state      the state itself, a Python pickle (bytes): the Simulation (grains, contact
                 list and springs, block, walls, far-field fields, dashpots and geostatic
                 reactions, the law, clocks, ledgers, operations and their triggers, the
                 recorders and their tables) and the run's context (the scene, the stages'
-                reports, what the impact's report counts from)
+                reports, what the impact's report counts from; a pluviation's cache key,
+                seed, settling threshold and the work's seconds so far)
 
 A pickle runs code when it is read: read only checkpoints you wrote. The file is written
 under a temporary name and renamed, so a crash while writing leaves the previous checkpoint
@@ -33,9 +35,15 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..errors import ParameterError
 from ..roles import Recorder
-from ..triggers import Every
+from ..triggers import Every, WallClock
 from .atomic import written_whole
+
+
+class UnreadableCheckpoint(ParameterError):
+    """A checkpoint's file is there but holds no state this code can read (cut short, not
+    HDF5, or pickled by code whose classes have changed since)."""
 
 
 class _Pickler(pickle.Pickler):
@@ -109,9 +117,8 @@ def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -
 
 def read_checkpoint(path) -> tuple[dict, dict]:
     """(state, attrs) of a checkpoint written by :func:`write_checkpoint`, or a
-    ParameterError that names the file and what is wrong with it."""
-    from ..errors import ParameterError
-
+    ParameterError that names the file and what is wrong with it
+    (:class:`UnreadableCheckpoint` where the file is there)."""
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"checkpoint {path}: no such file")
@@ -121,18 +128,16 @@ def read_checkpoint(path) -> tuple[dict, dict]:
             blob = f["state"][()].tobytes()
         state = pickle.loads(blob)
     except Exception as error:  # noqa: BLE001 - whatever unpickling raises, said as such
-        raise ParameterError(f"checkpoint {path} cannot be read as a rockimpact checkpoint "
-                             f"({type(error).__name__}: {error})") from None
+        raise UnreadableCheckpoint(f"checkpoint {path} cannot be read as a rockimpact "
+                                   f"checkpoint ({type(error).__name__}: {error})") from None
     if not isinstance(state, dict) or "sim" not in state or "phase" not in state:
-        raise ParameterError(f"checkpoint {path} holds no run's state")
+        raise UnreadableCheckpoint(f"checkpoint {path} holds no run's state")
     return state, attrs
 
 
 def read_checkpoint_attrs(path, given_as: str = "checkpoint") -> dict:
     """The attributes of a checkpoint (its scene file, phase, time, ...), without its
     state, or a ParameterError that names the file (and the option ``given_as``)."""
-    from ..errors import ParameterError
-
     try:
         with h5py.File(path, "r") as f:
             if "state" not in f:
@@ -143,6 +148,29 @@ def read_checkpoint_attrs(path, given_as: str = "checkpoint") -> dict:
                              f"--checkpoint-every ({type(error).__name__}: {error})") from None
 
 
+#: What a checkpoint interval may count
+CLOCKS = ("simulated", "wall")
+
+
+def warn_if_not_bit_for_bit(attrs: dict) -> None:
+    """Say where the run that goes on from a checkpoint (its ``attrs``) cannot be the
+    uninterrupted run's bit for bit: other threads, code or machine."""
+    import warnings
+
+    from ..parallel import threading_report
+    from .results import provenance
+
+    now = {**provenance(), **threading_report()}
+    differ = [f"{k} {attrs.get(k)!r} there, {now[k]!r} here"
+              for k in ("threads", "git_commit", "cpu", "numba_version", "numpy_version")
+              if attrs.get(k) != now[k]]
+    if differ:
+        warnings.warn(f"checkpoint of step {attrs.get('step')}: {'; '.join(differ)}: the run "
+                      "goes on, but its result may differ from the uninterrupted run's in the "
+                      "last bits (and more, through the packing's chaos)", RuntimeWarning,
+                      stacklevel=3)
+
+
 def drop_checkpointers(sim) -> None:
     """Take every checkpointer off ``sim`` (one read from a checkpoint still writes to the
     path it came from)."""
@@ -151,30 +179,36 @@ def drop_checkpointers(sim) -> None:
 
 class Checkpointer(Recorder):
     """Writes a checkpoint of ``sim`` with the run's ``context`` to ``path`` every
-    ``every`` [s] of simulated time from now. It must be the last recorder, so that the
-    state it saves has every other recorder's sample of the step (the run's stop criterion
-    is asked after the recorders: a run that goes on from the checkpoint asks it first).
+    ``every`` [s] from now, of simulated time or of wall-clock time. It must be the last
+    recorder, so that the state it saves has every other recorder's sample of the step (the
+    run's stop criterion is asked after the recorders: a run that goes on from the
+    checkpoint asks it first).
 
     Parameters
     ----------
     sim : Simulation
     path : str or Path
     every : float
-        [s] of simulated time.
+        [s] of simulated time, or of wall-clock time if ``clock`` is "wall".
     context : dict
         What the run needs besides ``sim`` to go on (its phase, its stop criterion, ...).
     scene_file, seed
         Stored as attributes, to be read without unpickling.
+    clock : {"simulated", "wall"}
+        Which time ``every`` counts.
     """
 
     def __init__(self, sim, path, every: float, context: dict, scene_file: str = "",
-                 seed: int = -1):
+                 seed: int = -1, clock: str = "simulated"):
         from ..errors import check_positive
 
         check_positive("checkpoint interval", every, "s")
+        if clock not in CLOCKS:
+            raise ParameterError(f"checkpoint clock must be one of {CLOCKS}, got {clock!r}")
         self.sim, self.path, self.context = sim, Path(path), context
         self.scene_file, self.seed = scene_file, seed
-        self.trigger = Every(seconds=float(every), start=sim.time)
+        self.trigger = (Every(seconds=float(every), start=sim.time) if clock == "simulated"
+                        else WallClock(float(every)))
         self.written = 0
 
     def record(self, snapshot) -> None:
@@ -186,10 +220,11 @@ class Checkpointer(Recorder):
 @dataclass(frozen=True)
 class Checkpoints:
     """Where a run writes its checkpoint (``path``, replaced each time) and how often
-    (``every`` [s] of simulated time)."""
+    (``every`` [s] of simulated time, or of wall-clock time if ``clock`` is "wall")."""
 
     path: Path
     every: float
+    clock: str = "simulated"
 
 
 @contextlib.contextmanager
@@ -201,7 +236,8 @@ def checkpointing(sim, checkpoints: Checkpoints | None, context: dict, scene_fil
     if checkpoints is None:
         yield None
         return
-    recorder = Checkpointer(sim, checkpoints.path, checkpoints.every, context, scene_file, seed)
+    recorder = Checkpointer(sim, checkpoints.path, checkpoints.every, context, scene_file, seed,
+                            checkpoints.clock)
     sim.recorders.append(recorder)
     try:
         yield recorder

@@ -6,7 +6,9 @@ The cache folder is ``$ROCKIMPACT_CACHE`` or ``~/.cache/rockimpact/strata``; a p
 name is the SHA-256 of its parameters (the generator's algorithm version among them), seed
 and rockimpact's version (JSON, sorted keys). A cache file that cannot be read (cut short,
 empty, not HDF5) is named in a warning, set aside as ``<name>.unreadable`` and computed
-again.
+again. While a pluviation works for the cache it keeps its checkpoint there
+(``pluviating-<key>.h5``, every 10 minutes of work), so that a process stopped before the
+packing is saved loses at most that: the next request goes on from it.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 
 from ..state import ParticleState
 from .atomic import written_whole
+from .checkpoint import UnreadableCheckpoint
 
 
 def save_packing(path, packing: ParticleState, parameters: dict, report: dict, seed: int) -> Path:
@@ -91,10 +94,19 @@ def is_cached(generator, seed: int) -> bool:
     return _cached_path(generator.parameters(), seed).exists()
 
 
+def checkpoint_path(generator, seed: int) -> Path:
+    """Where :func:`cached_packing` keeps the checkpoint of the packing of ``generator``
+    and ``seed`` while it is made (``pluviating-<key>.h5`` in the cache folder)."""
+    return cache_folder() / f"pluviating-{cache_key(generator.parameters(), seed)}.h5"
+
+
 def cached_packing(generator, seed: int, progress: bool = False):
     """The packing of ``generator.generate(seed)``, from the cache when it is there.
 
-    Returns (packing, report dict, cached: bool)."""
+    A generator that is ``resumable`` (a pluviation) keeps a checkpoint beside the cache
+    (:func:`checkpoint_path`) while it works, and goes on from it if an earlier process was
+    stopped before the packing was saved; the checkpoint is removed once it is, or once
+    the generator fails. Returns (packing, report dict, cached: bool)."""
     parameters = generator.parameters()
     path = _cached_path(parameters, seed)
     if path.exists():
@@ -103,9 +115,34 @@ def cached_packing(generator, seed: int, progress: bool = False):
             return packing, report, True
         except (OSError, KeyError, ValueError) as error:  # cut short, empty, not HDF5
             _set_aside(path, error)
-    packing, report = generator.generate(seed, progress=progress)
+    resumable = getattr(generator, "resumable", False)
+    if resumable:
+        packing, report = _generated_from_checkpoint(generator, seed, progress)
+    else:
+        packing, report = generator.generate(seed, progress=progress)
     save_packing(path, packing, parameters, report.as_dict(), seed)
+    if resumable:
+        checkpoint_path(generator, seed).unlink(missing_ok=True)
     return packing, report.as_dict(), False
+
+
+def _generated_from_checkpoint(generator, seed: int, progress: bool):
+    """``generator.generate(seed)`` with its checkpoint at :func:`checkpoint_path`: gone on
+    from where an earlier process left it, made anew where it cannot be read, removed where
+    the generator fails (a packing that does not settle, a value that is not finite: going
+    on would fail the same way); kept where the process is stopped, or fails otherwise."""
+    from ..errors import RockImpactError
+
+    checkpoint = checkpoint_path(generator, seed)
+    try:
+        try:
+            return generator.generate(seed, progress=progress, checkpoint=checkpoint)
+        except UnreadableCheckpoint as error:  # pickled by other code: start again
+            _set_aside(checkpoint, error)
+            return generator.generate(seed, progress=progress, checkpoint=checkpoint)
+    except RockImpactError:
+        checkpoint.unlink(missing_ok=True)
+        raise
 
 
 def _json_path(kind: str, parameters: dict, seed: int) -> Path:

@@ -157,12 +157,13 @@ def resume(checkpoint, progress: bool = False, checkpoints=None) -> ImpactRun:
     :func:`~rockimpact.io.checkpoint.read_checkpoint` read from it; in stage iii or in the
     impact) to its end: the result of the uninterrupted run, bit for bit on the same
     machine, backend and thread count. ``checkpoints`` writes further checkpoints."""
-    from ...io.checkpoint import drop_checkpointers, read_checkpoint
+    from ...io.checkpoint import (drop_checkpointers, read_checkpoint,
+                                  warn_if_not_bit_for_bit)
     from .stages import settle
 
     state, attrs = (checkpoint if isinstance(checkpoint, tuple)
                     else read_checkpoint(checkpoint))
-    _warn_if_not_bit_for_bit(attrs)
+    warn_if_not_bit_for_bit(attrs)
     prepared = state["prepared"]
     drop_checkpointers(prepared.sim)
     step = prepared.sim.step
@@ -172,25 +173,6 @@ def resume(checkpoint, progress: bool = False, checkpoints=None) -> ImpactRun:
                        restarted_at=step)
     return _impact(prepared, state["impact_start"], progress, checkpoints, resumed=True,
                    restarted_at=step)
-
-
-def _warn_if_not_bit_for_bit(attrs: dict) -> None:
-    """Say where the run that goes on from a checkpoint (its ``attrs``) cannot be the
-    uninterrupted run's bit for bit: other threads, code or machine."""
-    import warnings
-
-    from ...io.results import provenance
-    from ...parallel import threading_report
-
-    now = {**provenance(), **threading_report()}
-    differ = [f"{k} {attrs.get(k)!r} there, {now[k]!r} here"
-              for k in ("threads", "git_commit", "cpu", "numba_version", "numpy_version")
-              if attrs.get(k) != now[k]]
-    if differ:
-        warnings.warn(f"checkpoint of step {attrs.get('step')}: {'; '.join(differ)}: the run "
-                      "goes on, but its result may differ from the uninterrupted run's in the "
-                      "last bits (and more, through the packing's chaos)", RuntimeWarning,
-                      stacklevel=3)
 
 
 def _impact(prepared: Prepared, start: ImpactStart, progress: bool, checkpoints,
