@@ -448,3 +448,58 @@ def test_the_velocity_field_averages_the_packings_cell_by_cell(small_campaign):
                 assert row["vz_mean"] == pytest.approx(np.mean(finite), rel=1e-12)
             assert row["block_z"] == pytest.approx(np.mean(blocks), rel=1e-12)
         assert any(r["vz_n"] == 2 for r in point)
+
+
+_THREADS_PROBE = """
+import json, sys
+from rockimpact.cli import main  # noqa: F401 - as the console script: Numba imported first
+
+
+def probe():
+    import os
+
+    import numba
+    import numpy as np
+
+    from rockimpact.parallel import at_most
+
+    with at_most(1):  # launches the threads
+
+        @numba.njit(parallel=True)
+        def total(x):  # not in any cache: compiled here, after the launch
+            s = 0.0
+            for i in numba.prange(x.shape[0]):
+                s += x[i]
+            return s
+
+        assert total(np.ones(10)) == 10.0
+    return [os.environ["NUMBA_NUM_THREADS"], numba.config.NUMBA_NUM_THREADS,
+            numba.get_num_threads()]
+
+
+if __name__ == "__main__":
+    from rockimpact.campaign.engine import Outcome, _client
+    from rockimpact.parallel import available_cores
+
+    cores = available_cores()
+    with _client(None, None, cores, sys.argv[1], Outcome(), print) as client:
+        print(json.dumps([client.submit(probe, pure=False).result() for _ in range(2)]))
+"""
+
+
+def test_local_workers_launch_the_threads_their_environment_gives_and_compile(tmp_path):
+    """A local worker is spawned before it gets the cluster's environment, and imports the
+    client's main module first: from the command line, Numba with it. Its threads are
+    still launched as the environment says (one per worker here: as many workers as
+    cores), and a kernel compiled after the launch (a fresh clone's) runs, instead of
+    stopping the task ("Cannot set NUMBA_NUM_THREADS to a different value once the
+    threads have been launched")."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "probe.py"
+    script.write_text(_THREADS_PROBE)
+    done = subprocess.run([sys.executable, str(script), str(tmp_path / "cache")],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [["1", 1, 1]] * 2

@@ -277,7 +277,36 @@ def _client(scheduler: str | None, workers: int | None, runs: int, cache: str,
             Client(cluster) as client:
         outcome.scheduler = cluster.scheduler_address
         client.register_plugin(_leave_interrupts_to_the_client())
+        client.register_plugin(_numba_reads_the_worker_environment())
         yield client
+
+
+def _numba_reads_the_worker_environment():
+    """A worker plugin: Numba's configuration read again from the worker's environment
+    (its ``NUMBA_NUM_THREADS``), and its threads launched as many, before any task runs.
+
+    A local worker is spawned with the client's environment and gets the cluster's (the
+    threads :func:`~rockimpact.parallel.worker_environment` gives it) only once it runs;
+    by then it has imported the client's main module, and with it Numba, when that is
+    ``rockimpact``'s command line. Numba's threads would then be launched with the
+    machine's count, and the next compilation (a kernel not in Numba's cache: a fresh
+    clone) would stop the task: "Cannot set NUMBA_NUM_THREADS to a different value once
+    the threads have been launched". (Numba keeps the count to launch in
+    ``numba.np.ufunc.parallel.NUM_THREADS``, read once at its import.)"""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class ReadNumbaConfig(WorkerPlugin):
+        name = "rockimpact-numba-threads"
+
+        def setup(self, worker) -> None:
+            from numba.core import config
+            from numba.np.ufunc import parallel
+
+            if not parallel._is_initialized:  # no task has launched the threads yet
+                config.reload_config()
+                parallel.NUM_THREADS = config.NUMBA_NUM_THREADS
+
+    return ReadNumbaConfig()
 
 
 def _leave_interrupts_to_the_client():
