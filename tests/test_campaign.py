@@ -494,12 +494,20 @@ def test_local_workers_launch_the_threads_their_environment_gives_and_compile(tm
     cores), and a kernel compiled after the launch (a fresh clone's) runs, instead of
     stopping the task ("Cannot set NUMBA_NUM_THREADS to a different value once the
     threads have been launched")."""
+    import os
     import subprocess
     import sys
 
+    from rockimpact.parallel import available_cores
+
+    cores = available_cores()
+    if cores < 2:
+        pytest.skip("one core: a worker's threads are the machine's")
     script = tmp_path / "probe.py"
     script.write_text(_THREADS_PROBE)
-    done = subprocess.run([sys.executable, str(script), str(tmp_path / "cache")],
+    # the client's own Numba as the machine's (not the worker's 1)
+    env = {**os.environ, "NUMBA_NUM_THREADS": str(cores)}
+    done = subprocess.run([sys.executable, str(script), str(tmp_path / "cache")], env=env,
                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [["1", 1, 1]] * 2

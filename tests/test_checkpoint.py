@@ -130,8 +130,10 @@ class _Stop(KeyboardInterrupt):
     """What stops a pluviation after its checkpoints (as Ctrl-C would)."""
 
 
-def _stopped_after(monkeypatch, writes: int):
-    """Make the ``writes``-th checkpoint written the last: the process is stopped there."""
+def _checkpoints_at(monkeypatch, steps, stop_after: int | None = None):
+    """A pluviation's checkpoints written at ``steps`` (instead of every so many seconds of
+    wall-clock time, which depend on the machine), and the process stopped right after the
+    ``stop_after``-th."""
     from rockimpact.io import checkpoint as ck
 
     real, count = ck.write_checkpoint, [0]
@@ -139,18 +141,33 @@ def _stopped_after(monkeypatch, writes: int):
     def write_then_stop(*args, **kwargs):
         path = real(*args, **kwargs)
         count[0] += 1
-        if count[0] == writes:
+        if count[0] == stop_after:
             raise _Stop
         return path
 
+    monkeypatch.setattr(_AtSteps, "steps", frozenset(steps))
+    monkeypatch.setattr(ck, "WallClock", _AtSteps)
     monkeypatch.setattr(ck, "write_checkpoint", write_then_stop)
 
 
-def _small_pluviation():
+class _AtSteps:
+    """Stands for the checkpoints' WallClock: fires at the steps :attr:`steps` (pickled
+    with the checkpoint, so it lives here, not inside a function)."""
+
+    steps = frozenset()
+
+    def __init__(self, seconds):
+        pass
+
+    def __call__(self, sim):
+        return sim.step in self.steps
+
+
+def _small_pluviation(**changes):
     from rockimpact.generate import PSD
     from rockimpact.generate.pluviation import Pluviation
 
-    return Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17))
+    return Pluviation(PSD(0.03, 1.5), (0.2, 0.2, 0.17), **changes)
 
 
 @pytest.fixture(scope="module")
@@ -159,53 +176,69 @@ def uninterrupted():
     return _small_pluviation().generate(seed=4)
 
 
+def _same_packing(a, a_report, b, b_report) -> list:
+    """What differs between two packings and their reports (but the work's seconds and
+    where they went on from)."""
+    differ = [name for name in ("position", "radius", "mass", "ids")
+              if not np.array_equal(getattr(a, name), getattr(b, name))]
+    b_report = b_report.as_dict()
+    return differ + [k for k, v in a_report.as_dict().items()
+                     if k not in ("seconds", "resumed_at_step") and v != b_report[k]]
+
+
+@pytest.mark.parametrize("where", ["during the rain", "at the last step"])
 def test_a_stopped_pluviation_goes_on_from_its_checkpoint_to_the_same_packing(
-        uninterrupted, tmp_path, monkeypatch):
-    """A pluviation stopped after its third checkpoint (written every 0.2 s of wall-clock
-    time) goes on from the last one to the packing and report of the run made in one go,
-    bit for bit; its seconds add up the work of both sessions, and it says where it went
-    on from."""
+        where, uninterrupted, tmp_path, monkeypatch):
+    """A pluviation stopped after a checkpoint goes on from it to the packing and report of
+    the run made in one go, bit for bit, also from a checkpoint of the step where the
+    settling criterion ends the run (it is asked first, and no step is taken); its seconds
+    add up the work of both sessions, and it says where it went on from."""
     from rockimpact.io.checkpoint import read_checkpoint
 
+    whole, whole_report = uninterrupted
+    last = whole_report.steps
+    steps, stop = ({4000, 9000, 13000}, 3) if where == "during the rain" else ({last}, 1)
     plu, path = _small_pluviation(), tmp_path / "pluviating.h5"
     with monkeypatch.context() as mp:
-        _stopped_after(mp, writes=3)
+        _checkpoints_at(mp, steps, stop_after=stop)
         with pytest.raises(_Stop):
-            plu.generate(seed=4, checkpoint=path, checkpoint_every=0.2)
+            plu.generate(seed=4, checkpoint=path)
     state, attrs = read_checkpoint(path)
     assert attrs["phase"] == state["phase"] == "pluviation" and attrs["seed"] == 4
+    assert attrs["step"] == max(steps)
     before = state["clock"].seconds()
     packing, report = plu.generate(seed=4, checkpoint=path)
-    whole, whole_report = uninterrupted
-    assert 0 < report.resumed_at_step == attrs["step"] < report.steps
-    assert whole_report.resumed_at_step == -1
-    for name in ("position", "radius", "mass", "ids"):
-        assert np.array_equal(getattr(packing, name), getattr(whole, name)), name
-    differ = [k for k, v in report.as_dict().items()
-              if k not in ("seconds", "resumed_at_step") and v != whole_report.as_dict()[k]]
-    assert not differ
-    assert report.seconds > before > 0.3  # three checkpoints 0.2 s apart, then the rest
+    assert report.resumed_at_step == max(steps) and whole_report.resumed_at_step == -1
+    assert report.steps == last
+    assert not _same_packing(packing, report, whole, whole_report)
+    assert report.seconds > before > 0
 
 
 def test_a_checkpoint_of_another_pluviation_or_run_is_refused(tmp_path, monkeypatch, capsys):
     """Going on from a checkpoint of another seed (or other parameters) would pass off
     another packing as this one: refused, naming both; so is an impact's checkpoint
-    given as a pluviation's, and a pluviation's given to ``impact --restart``."""
+    given as a pluviation's, and a pluviation's given to ``impact --restart``; so is an
+    interval that is not positive, before any work."""
     from dataclasses import replace
 
     from rockimpact.cli import main
     from rockimpact.errors import ParameterError
+    from rockimpact.io.checkpoint import read_checkpoint
 
     plu, path = _small_pluviation(), tmp_path / "pluviating.h5"
     with monkeypatch.context() as mp:
-        _stopped_after(mp, writes=1)
+        _checkpoints_at(mp, {100}, stop_after=1)
         with pytest.raises(_Stop):
-            plu.generate(seed=4, checkpoint=path, checkpoint_every=0.1)
+            plu.generate(seed=4, checkpoint=path)
     with pytest.raises(ParameterError, match=r"of another pluviation \(seed 4, .*this one: "
                                              r"seed 5"):
         plu.generate(seed=5, checkpoint=path)
     with pytest.raises(ParameterError, match="of another pluviation"):
         replace(plu, fall_height=0.3).generate(seed=4, checkpoint=path)
+    with pytest.raises(ParameterError, match=r"checkpoint_every must be positive .* \[s\]"):
+        plu.generate(seed=4, checkpoint=path, checkpoint_every=0)
+    with pytest.raises(ParameterError, match="not a file"):
+        read_checkpoint(tmp_path)
     assert main(["impact", "--restart", str(path), "--out", str(tmp_path / "o")]) == 2
     assert "is a pluviation's checkpoint, not an impact's" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
@@ -225,28 +258,65 @@ def test_the_cache_goes_on_from_an_interrupted_pluviation_and_then_removes_its_c
         uninterrupted, tmp_path, monkeypatch):
     """cached_packing keeps a checkpoint while it pluviates: stopped, it leaves it and no
     packing; asked again, it goes on from it to the packing made in one go, saves that
-    and removes the checkpoint. An unreadable checkpoint is set aside, with a warning, and
-    the packing made anew."""
-    from rockimpact.generate import pluviation
-    from rockimpact.io.packings import UnreadableCacheWarning, cached_packing, checkpoint_path
+    and removes the checkpoint (and one left beside a saved packing). An unreadable
+    checkpoint, or one from which the run fails (a stale pickle), is set aside with a
+    warning and the packing made anew; a pluviation that does not settle removes its own."""
+    from rockimpact.generate.pluviation import SettlingError
+    from rockimpact.io.packings import (UnreadableCacheWarning, cached_packing,
+                                        checkpoint_path, goes_on)
 
     monkeypatch.setenv("ROCKIMPACT_CACHE", str(tmp_path))
-    monkeypatch.setattr(pluviation, "CHECKPOINT_EVERY", 0.2)
     plu = _small_pluviation()
     kept = checkpoint_path(plu, 4)
     with monkeypatch.context() as mp:
-        _stopped_after(mp, writes=2)
+        _checkpoints_at(mp, {3000, 8000}, stop_after=2)
         with pytest.raises(_Stop):
             cached_packing(plu, 4)
-    assert kept.exists() and [p.name for p in tmp_path.glob("*.h5")] == [kept.name]
+    assert kept.exists() and goes_on(plu, 4)
+    assert [p.name for p in tmp_path.glob("*.h5")] == [kept.name]
     packing, report, cached = cached_packing(plu, 4)
-    assert not cached and report["resumed_at_step"] > 0 and not kept.exists()
+    assert not cached and report["resumed_at_step"] == 8000 and not kept.exists()
     assert np.array_equal(packing.position, uninterrupted[0].position)
-    assert cached_packing(plu, 4)[2]  # saved: read from the cache now
+    kept.write_bytes(b"left behind")
+    assert cached_packing(plu, 4)[2] and not kept.exists()  # read from the cache now
 
-    kept = checkpoint_path(plu, 5)
-    kept.write_bytes(b"not a checkpoint")
-    with pytest.warns(UnreadableCacheWarning, match="pluviating-"):
-        _, report, _ = cached_packing(plu, 5)
-    assert report["resumed_at_step"] == -1 and not kept.exists()
-    assert kept.with_name(kept.name + ".unreadable").exists()
+    for seed, content in ((5, b"not a checkpoint"), (6, None)):
+        kept = checkpoint_path(plu, seed)
+        if content is None:  # a checkpoint that fails once read (other code's classes)
+            with monkeypatch.context() as mp:
+                _checkpoints_at(mp, {500}, stop_after=1)
+                with pytest.raises(_Stop):
+                    cached_packing(plu, seed)
+            _stale_once_read(monkeypatch)
+        else:
+            kept.write_bytes(content)
+        with pytest.warns(UnreadableCacheWarning, match="pluviating-"):
+            _, report, _ = cached_packing(plu, seed)
+        assert report["resumed_at_step"] == -1 and not kept.exists()
+        assert kept.with_name(kept.name + ".unreadable").exists()
+
+    short = _small_pluviation(max_time=0.05)
+    with monkeypatch.context() as mp:
+        _checkpoints_at(mp, {200})
+        with pytest.raises(SettlingError):
+            cached_packing(short, 4)
+    assert not checkpoint_path(short, 4).exists()  # going on would fail the same way
+
+
+def _stale_once_read(monkeypatch):
+    """Hoppers read back from a checkpoint fail as one pickled by code of another commit
+    would (a field this code's hopper needs is missing); fresh ones work."""
+    from rockimpact.generate.pluviation import _Hopper
+
+    apply = _Hopper.apply
+
+    def read_back(self, state):
+        self.__dict__.update(state, stale=True)
+
+    def stale_apply(self, sim):
+        if getattr(self, "stale", False):
+            raise AttributeError("'_Hopper' object has no attribute 'a_new_field'")
+        apply(self, sim)
+
+    monkeypatch.setattr(_Hopper, "__setstate__", read_back, raising=False)
+    monkeypatch.setattr(_Hopper, "apply", stale_apply)

@@ -292,7 +292,7 @@ def _rounded(n: int) -> int:
 def _announce_pluviation(scene) -> None:
     """Say, before it starts, that the stratum must be pluviated first and roughly how long
     that takes (it is cached for the next run)."""
-    from .io.packings import cache_folder, checkpoint_path, is_cached
+    from .io.packings import cache_folder, goes_on, is_cached
 
     plu = scene.pluviation()
     if is_cached(plu, scene.seed):
@@ -301,7 +301,7 @@ def _announce_pluviation(scene) -> None:
     took = f"{seconds / 60:.0f} min" if seconds >= 90 else f"{seconds:.0f} s"
     box = f"{scene.dem_width:g} x {scene.dem_width:g} x {scene.dem_depth:g} m"
     going_on = (" (going on from the checkpoint of an interrupted one)"
-                if checkpoint_path(plu, scene.seed).exists() else "")
+                if goes_on(plu, scene.seed) else "")
     print(f"rockimpact impact: no stratum for this scene in the cache ({cache_folder()}): "
           f"pluviating about {_rounded(grains):,} grains into {box} first{going_on}, roughly "
           f"{took} on two cores in all (once; then cached)", file=sys.stderr, flush=True)

@@ -83,13 +83,12 @@ class Plan:
         text = (f"campaign: {len(self.done) + len(self.todo)} runs ({points} point(s), {packings}, models "
                 f"{', '.join(campaign.models)}); {len(self.done)} done, {len(self.todo)} to run")
         if self.strata:
-            from ..io.packings import checkpoint_path
+            from ..io.packings import goes_on
 
             grains, seconds = zip(*(s[0].pluviation().estimate(s[0].seed)
                                     for s in self.strata.values()))
             took = f"{max(seconds) / 60:.0f} min" if max(seconds) >= 90 else f"{max(seconds):.0f} s"
-            going_on = sum(checkpoint_path(s[0].pluviation(), s[0].seed).exists()
-                           for s in self.strata.values())
+            going_on = sum(goes_on(s[0].pluviation(), s[0].seed) for s in self.strata.values())
             text += (f"; {len(self.strata)} {'stratum' if len(self.strata) == 1 else 'strata'} "
                      f"to pluviate (or measure) first (the largest about {max(grains):,} "
                      f"grains, roughly {took} on two cores"
@@ -299,12 +298,21 @@ def _numba_reads_the_worker_environment():
         name = "rockimpact-numba-threads"
 
         def setup(self, worker) -> None:
+            import os
+            import warnings
+
             from numba.core import config
             from numba.np.ufunc import parallel
 
-            if not parallel._is_initialized:  # no task has launched the threads yet
+            launched = getattr(parallel, "_is_initialized", None)
+            if launched is False and hasattr(parallel, "NUM_THREADS"):
                 config.reload_config()
                 parallel.NUM_THREADS = config.NUMBA_NUM_THREADS
+            elif str(getattr(parallel, "NUM_THREADS", "")) != os.environ.get("NUMBA_NUM_THREADS"):
+                warnings.warn("this worker's Numba threads could not be set to its "
+                              f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS')} "
+                              "(launched already, or another Numba): a kernel it compiles "
+                              "may stop its task", RuntimeWarning, stacklevel=2)
 
     return ReadNumbaConfig()
 

@@ -50,8 +50,8 @@ from ..dem.laws import HertzMindlin, LinearCoulomb
 from ..dem.walls import box_planes
 from ..errors import (ParameterError, RockImpactError, check_fraction, check_nonnegative,
                       check_positive)
-from ..io.checkpoint import (Checkpoints, checkpointing, drop_checkpointers, read_checkpoint,
-                             warn_if_not_bit_for_bit)
+from ..io.checkpoint import (Checkpoints, UnreadableCheckpoint, checkpointing,
+                             drop_checkpointers, read_checkpoint, warn_if_not_bit_for_bit)
 from ..io.packings import cache_key
 from ..measure.sphere import measure_sphere, row_squared_norms
 from ..roles import Generator, Operation
@@ -435,10 +435,13 @@ class Pluviation(Generator):
         goes on from it, to the packing of the uninterrupted run, bit for bit on the same
         machine, backend and thread count. It is left in place:
         :func:`~rockimpact.io.packings.cached_packing`, which keeps one for every stratum
-        it pluviates, removes it once the packing is saved."""
+        it pluviates, removes it once the packing is saved. A write that fails warns, and
+        the deposition goes on without it."""
         clock = _WorkClock()
+        every = CHECKPOINT_EVERY if checkpoint_every is None else float(checkpoint_every)
+        check_positive("checkpoint_every", every, "s")
         sim, resumed_at = None, -1
-        if checkpoint is not None and Path(checkpoint).exists():
+        if checkpoint is not None and Path(checkpoint).is_file():
             sim, clock, threshold = self._resume(checkpoint, seed, progress)
             resumed_at = sim.step
         if sim is None:
@@ -456,12 +459,11 @@ class Pluviation(Generator):
         if resumed_at < 0 or not until(sim):
             context = {"phase": "pluviation", "key": cache_key(self.parameters(), seed),
                        "seed": int(seed), "threshold": threshold, "clock": clock}
-            every = CHECKPOINT_EVERY if checkpoint_every is None else float(checkpoint_every)
             saving = (None if checkpoint is None else
-                      Checkpoints(Path(checkpoint), every, clock="wall"))
+                      Checkpoints(Path(checkpoint), every, clock="wall", best_effort=True))
             with checkpointing(sim, saving, context, seed=seed):
                 sim.run(until=until, progress="pluviation" if progress else False)
-        return self._packing(sim, hopper, lock, threshold, seed, clock.seconds(), resumed_at)
+        return self._packing(sim, hopper, lock, threshold, seed, clock, resumed_at)
 
     def _deposition(self, seed: int):
         """(the deposition's Simulation, its settling threshold [J]) at its start: the
@@ -493,7 +495,8 @@ class Pluviation(Generator):
 
     def _resume(self, checkpoint, seed: int, progress: bool):
         """(Simulation, work clock, settling threshold [J]) of the deposition that
-        ``checkpoint`` holds, or a ParameterError if it is another's."""
+        ``checkpoint`` holds, or an UnreadableCheckpoint (a ParameterError) if it cannot be
+        read or is another's."""
         path = Path(checkpoint)
         state, attrs = read_checkpoint(path)
         key = cache_key(self.parameters(), seed)
@@ -502,8 +505,8 @@ class Pluviation(Generator):
                     if state["phase"] != "pluviation" else
                     f"of another pluviation (seed {state.get('seed')}, key {state.get('key')}; "
                     f"this one: seed {seed}, key {key}: other parameters, or another version)")
-            raise ParameterError(f"checkpoint {path} is {what}: remove it, or name another "
-                                 "path")
+            raise UnreadableCheckpoint(f"checkpoint {path} is {what}: remove it, or name "
+                                       "another path")
         warn_if_not_bit_for_bit(attrs)
         sim = state["sim"]
         drop_checkpointers(sim)
@@ -514,7 +517,7 @@ class Pluviation(Generator):
                   file=sys.stderr, flush=True)
         return sim, state["clock"], state["threshold"]
 
-    def _packing(self, sim, hopper, lock, threshold: float, seed: int, seconds: float,
+    def _packing(self, sim, hopper, lock, threshold: float, seed: int, clock: _WorkClock,
                  resumed_at: int):
         """(packing, report) of the deposition that ``sim`` ran, or a SettlingError."""
         lx, ly, lz = (float(v) for v in self.size)
@@ -538,7 +541,7 @@ class Pluviation(Generator):
             solid_fraction=1.0 - m.porosity, density=self.density * (1.0 - m.porosity),
             k0=float(0.5 * (sxx + syy) / szz) if szz else float("nan"),
             coordination=m.coordination, settling_time=sim.time,
-            seconds=seconds, d10=d["d10"], d50=d["d50"], d60=d["d60"],
+            seconds=clock.seconds(), d10=d["d10"], d50=d["d50"], d60=d["d60"],
             seed=int(seed), steps=int(sim.step),
             lock_time=float("nan") if lock.time is None else float(lock.time),
             stiff_time=float("nan") if lock.stiff_time is None else float(lock.stiff_time),

@@ -42,8 +42,8 @@ from .atomic import written_whole
 
 
 class UnreadableCheckpoint(ParameterError):
-    """A checkpoint's file is there but holds no state this code can read (cut short, not
-    HDF5, or pickled by code whose classes have changed since)."""
+    """A checkpoint's file is there but holds no state this run can go on from: cut short,
+    not HDF5, pickled by code whose classes have changed since, or another run's."""
 
 
 class _Pickler(pickle.Pickler):
@@ -121,7 +121,8 @@ def read_checkpoint(path) -> tuple[dict, dict]:
     (:class:`UnreadableCheckpoint` where the file is there)."""
     path = Path(path)
     if not path.is_file():
-        raise ParameterError(f"checkpoint {path}: no such file")
+        raise ParameterError(f"checkpoint {path}: " + ("not a file" if path.exists() else
+                                                       "no such file"))
     try:
         with h5py.File(path, "r") as f:
             attrs = dict(f.attrs)
@@ -196,10 +197,14 @@ class Checkpointer(Recorder):
         Stored as attributes, to be read without unpickling.
     clock : {"simulated", "wall"}
         Which time ``every`` counts.
+    best_effort : bool
+        A write that fails (the disk full, a state that cannot be pickled) warns and the
+        run goes on, instead of stopping it: for a checkpoint kept as a safety net (a
+        pluviation's), not one the user asked for.
     """
 
     def __init__(self, sim, path, every: float, context: dict, scene_file: str = "",
-                 seed: int = -1, clock: str = "simulated"):
+                 seed: int = -1, clock: str = "simulated", best_effort: bool = False):
         from ..errors import check_positive
 
         check_positive("checkpoint interval", every, "s")
@@ -209,22 +214,36 @@ class Checkpointer(Recorder):
         self.scene_file, self.seed = scene_file, seed
         self.trigger = (Every(seconds=float(every), start=sim.time) if clock == "simulated"
                         else WallClock(float(every)))
+        self.best_effort = bool(best_effort)
         self.written = 0
 
     def record(self, snapshot) -> None:
-        write_checkpoint(self.path, {"sim": self.sim, **self.context}, self.sim,
-                         self.scene_file, self.seed)
+        try:
+            write_checkpoint(self.path, {"sim": self.sim, **self.context}, self.sim,
+                             self.scene_file, self.seed)
+        except (OSError, pickle.PicklingError) as error:
+            if not self.best_effort:
+                raise
+            import warnings
+
+            warnings.warn(f"the checkpoint {self.path} could not be written at step "
+                          f"{self.sim.step} ({type(error).__name__}: {error}); the run goes "
+                          "on without it", RuntimeWarning, stacklevel=2)
+            return
         self.written += 1
 
 
 @dataclass(frozen=True)
 class Checkpoints:
     """Where a run writes its checkpoint (``path``, replaced each time) and how often
-    (``every`` [s] of simulated time, or of wall-clock time if ``clock`` is "wall")."""
+    (``every`` [s] of simulated time, or of wall-clock time if ``clock`` is "wall");
+    ``best_effort``: a write that fails warns instead of stopping the run
+    (:class:`Checkpointer`)."""
 
     path: Path
     every: float
     clock: str = "simulated"
+    best_effort: bool = False
 
 
 @contextlib.contextmanager
@@ -237,9 +256,10 @@ def checkpointing(sim, checkpoints: Checkpoints | None, context: dict, scene_fil
         yield None
         return
     recorder = Checkpointer(sim, checkpoints.path, checkpoints.every, context, scene_file, seed,
-                            checkpoints.clock)
+                            checkpoints.clock, checkpoints.best_effort)
     sim.recorders.append(recorder)
     try:
         yield recorder
     finally:
-        sim.recorders.remove(recorder)
+        if recorder in sim.recorders:  # not dropped inside
+            sim.recorders.remove(recorder)

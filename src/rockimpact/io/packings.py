@@ -79,7 +79,10 @@ class UnreadableCacheWarning(RuntimeWarning):
 
 def _set_aside(path: Path, error: Exception) -> None:
     aside = path.with_name(path.name + ".unreadable")
-    path.replace(aside)
+    try:
+        path.replace(aside)
+    except FileNotFoundError:  # another process has removed it since
+        return
     warnings.warn(f"the cache file {path} cannot be read ({type(error).__name__}: {error}); "
                   f"it is set aside as {aside.name} and computed again",
                   UnreadableCacheWarning, stacklevel=3)
@@ -100,6 +103,12 @@ def checkpoint_path(generator, seed: int) -> Path:
     return cache_folder() / f"pluviating-{cache_key(generator.parameters(), seed)}.h5"
 
 
+def goes_on(generator, seed: int) -> bool:
+    """Whether :func:`cached_packing` of ``generator`` and ``seed`` finds the checkpoint of
+    an interrupted one to go on from (if it can be read)."""
+    return getattr(generator, "resumable", False) and checkpoint_path(generator, seed).is_file()
+
+
 def cached_packing(generator, seed: int, progress: bool = False):
     """The packing of ``generator.generate(seed)``, from the cache when it is there.
 
@@ -109,13 +118,15 @@ def cached_packing(generator, seed: int, progress: bool = False):
     the generator fails. Returns (packing, report dict, cached: bool)."""
     parameters = generator.parameters()
     path = _cached_path(parameters, seed)
+    resumable = getattr(generator, "resumable", False)
     if path.exists():
         try:
             packing, _, report, _ = load_packing(path)
+            if resumable:  # left by a process stopped between the save and the removal
+                checkpoint_path(generator, seed).unlink(missing_ok=True)
             return packing, report, True
         except (OSError, KeyError, ValueError) as error:  # cut short, empty, not HDF5
             _set_aside(path, error)
-    resumable = getattr(generator, "resumable", False)
     if resumable:
         packing, report = _generated_from_checkpoint(generator, seed, progress)
     else:
@@ -127,19 +138,42 @@ def cached_packing(generator, seed: int, progress: bool = False):
 
 
 def _generated_from_checkpoint(generator, seed: int, progress: bool):
-    """``generator.generate(seed)`` with its checkpoint at :func:`checkpoint_path`: gone on
-    from where an earlier process left it, made anew where it cannot be read, removed where
-    the generator fails (a packing that does not settle, a value that is not finite: going
-    on would fail the same way); kept where the process is stopped, or fails otherwise."""
+    """``generator.generate(seed)`` with its checkpoint at :func:`checkpoint_path`.
+
+    - It goes on from where an earlier process left it.
+    - A checkpoint it cannot go on from (cut short, another run's), or one from which it
+      fails otherwise than by the generator's own errors (written by code whose classes
+      have changed since), is set aside with a warning, and the packing made anew.
+    - Where the generator fails (a packing that does not settle, a value that is not
+      finite: going on would fail the same way), the checkpoint is removed.
+    - Where the process is stopped, or a fresh run fails otherwise, it is kept."""
     from ..errors import RockImpactError
 
     checkpoint = checkpoint_path(generator, seed)
+    going_on = checkpoint.is_file()
     try:
-        try:
-            return generator.generate(seed, progress=progress, checkpoint=checkpoint)
-        except UnreadableCheckpoint as error:  # pickled by other code: start again
-            _set_aside(checkpoint, error)
-            return generator.generate(seed, progress=progress, checkpoint=checkpoint)
+        return _generated_or_removed(generator, seed, progress, checkpoint)
+    except UnreadableCheckpoint as error:
+        _set_aside(checkpoint, error)
+    except RockImpactError:
+        raise
+    except Exception as error:  # noqa: BLE001 - a stale pickle fails in many ways
+        if not going_on:
+            raise
+        _set_aside(checkpoint, error)
+    return _generated_or_removed(generator, seed, progress, checkpoint)
+
+
+def _generated_or_removed(generator, seed: int, progress: bool, checkpoint: Path):
+    """``generator.generate(seed)`` with ``checkpoint``, which is removed where the
+    generator fails by its own errors (a RockImpactError other than a checkpoint it cannot
+    go on from)."""
+    from ..errors import RockImpactError
+
+    try:
+        return generator.generate(seed, progress=progress, checkpoint=checkpoint)
+    except UnreadableCheckpoint:
+        raise
     except RockImpactError:
         checkpoint.unlink(missing_ok=True)
         raise
