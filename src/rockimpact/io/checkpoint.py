@@ -42,8 +42,8 @@ from .atomic import written_whole
 
 
 class UnreadableCheckpoint(ParameterError):
-    """A checkpoint's file is there but holds no state this run can go on from: cut short,
-    not HDF5, pickled by code whose classes have changed since, or another run's."""
+    """A checkpoint holds no state this run can go on from: gone, cut short, not HDF5,
+    pickled by code whose classes have changed since, or another run's."""
 
 
 class _Pickler(pickle.Pickler):
@@ -117,12 +117,12 @@ def write_checkpoint(path, state: dict, sim, scene_file: str = "", seed: int = -
 
 def read_checkpoint(path) -> tuple[dict, dict]:
     """(state, attrs) of a checkpoint written by :func:`write_checkpoint`, or a
-    ParameterError that names the file and what is wrong with it
-    (:class:`UnreadableCheckpoint` where the file is there)."""
+    :class:`UnreadableCheckpoint` (a ParameterError) that names the file and what is
+    wrong with it."""
     path = Path(path)
-    if not path.is_file():
-        raise ParameterError(f"checkpoint {path}: " + ("not a file" if path.exists() else
-                                                       "no such file"))
+    if not path.is_file():  # (gone since it was looked for: removed by another process)
+        raise UnreadableCheckpoint(f"checkpoint {path}: " + ("not a file" if path.exists()
+                                                             else "no such file"))
     try:
         with h5py.File(path, "r") as f:
             attrs = dict(f.attrs)
