@@ -285,6 +285,35 @@ def test_impact_command_writes_results_figures_and_closes_its_ledger(small_impac
         assert (folder / "fe" / name).exists()
 
 
+def test_an_impact_stopped_at_max_time_while_touched_says_so(small_impact, stratum_cache,
+                                                             tmp_path, monkeypatch, capsys):
+    """The summary's left_the_grains says whether the block had left the grains when the
+    run stopped: true where it stopped before max_time (by the rebound), false where
+    max_time came first (2 ms of impact here), and then the command says that u_z,max is
+    the deepest point of the whole run."""
+    import contextlib
+    import io
+    import json
+
+    from rockimpact.cli import main
+
+    folder, out = small_impact
+    _, s = out["fe"]
+    assert s["left_the_grains"] == (s["impact_time"] < 0.03 - 1e-9)
+    monkeypatch.setenv("ROCKIMPACT_CACHE", str(stratum_cache))
+    (tmp_path / "scene.toml").write_text(SMALL_SCENE.replace("max_time = 0.03",
+                                                             "max_time = 0.002"))
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        assert main(["impact", str(tmp_path / "scene.toml"), "--json", "--quiet", "--out",
+                     str(tmp_path / "short")]) == 0
+    short = json.loads(buffer.getvalue())
+    assert short["left_the_grains"] is False and short["impact_time"] == pytest.approx(0.002,
+                                                                                      rel=0.05)
+    assert ("the block still touched the grains at max_time (2 ms of impact): u_z,max is the "
+            "deepest point of the whole run") in capsys.readouterr().err
+
+
 def test_a_run_file_holds_its_provenance_units_and_a_scene_that_round_trips(small_impact,
                                                                            stratum_cache):
     """impact.h5 names the commit, Python, CPU and the stratum's cache key, gives the unit

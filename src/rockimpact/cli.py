@@ -65,8 +65,8 @@ def _demo(args) -> int:
 
 #: The run facts the impact command prints beside the summary.
 IMPACT_REPORT = ("n_grains", "steps", "impact_time", "seconds", "farfield", "impedance_choice",
-                 "stratum_p_wave_speed", "interrupted", "labiouse_me", "psteps_per_s",
-                 "rebuilds", "phase_seconds", "quality")
+                 "stratum_p_wave_speed", "interrupted", "left_the_grains", "labiouse_me",
+                 "psteps_per_s", "rebuilds", "phase_seconds", "quality")
 
 
 #: What an impact run writes into its folder.
@@ -198,6 +198,12 @@ def _impact_outputs(args, out: Path, result) -> int:
         summary["breakage"] = r["breakage"]
     summary["bimpam"] = {k: getattr(b, k) for k in ImpactSummary.SHOWN}
     summary.update({"results": str(h5), "figures": [str(f) for f in figures]})
+    if not (result.interrupted or r["left_the_grains"]):
+        print(f"rockimpact impact: the block still touched the grains at max_time "
+              f"({scene.max_time * 1e3:g} ms of impact): u_z,max is the deepest point of the "
+              "whole run (a block that has not left the grains may sink again later), e_z "
+              "and the final values those of then; a longer max_time lets it leave them",
+              file=sys.stderr, flush=True)
     if args.json:
         print(json.dumps(summary))
     else:

@@ -214,6 +214,9 @@ def _impact(prepared: Prepared, start: ImpactStart, progress: bool, checkpoints,
     seconds, steps = _time.perf_counter() - t0, sim.step - start.step0
     report.update({"seconds": seconds, "interrupted": interrupted, "steps": steps,
                    "impact_time": sim.time - start.t_start,
+                   # at max_time still touched: u_z,max is then the deepest point of the
+                   # whole run, which may hold a later sinking
+                   "left_the_grains": bool(rebounded(sim)),
                    "psteps_per_s": (len(sim.particles) * (sim.step - step_here) / seconds
                                     if seconds else 0.0),
                    "rebuilds": sim.neighbours.rebuilds - start.rebuilds0,
@@ -228,7 +231,8 @@ def _impact(prepared: Prepared, start: ImpactStart, progress: bool, checkpoints,
 REPORT_UNITS = {
     "labiouse_me": "Pa", "n_grains": "-", "dt": "s", "dt_critical": "s",
     "dt_critical_component": "", "seconds": "s", "steps": "-",
-    "impact_time": "s", "interrupted": "", "farfield": "", "impedance_choice": "",
+    "impact_time": "s", "interrupted": "", "left_the_grains": "", "farfield": "",
+    "impedance_choice": "",
     "stratum_p_wave_speed": "m/s", "stratum_density": "kg/m3", "farfield_p_wave_speed": "m/s",
     "farfield_density": "kg/m3", "farfield_young": "Pa", "farfield_elements": "-",
     "energy.*": "J", "stratum.density": "kg/m3", "stratum.d??": "m", "stratum.source": "",
