@@ -511,3 +511,37 @@ def test_local_workers_launch_the_threads_their_environment_gives_and_compile(tm
                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [["1", 1, 1]] * 2
+
+
+def test_a_campaign_stopped_by_sigterm_stops_as_by_ctrl_c(small_campaign, stratum_cache,
+                                                          tmp_path):
+    """``kill`` (SIGTERM, a batch system's time limit; a campaign started in the background
+    ignores SIGINT) stops a campaign as Ctrl-C does: its tasks cancelled, the cluster closed,
+    exit status 130 and the message that every finished run is kept."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    c, folder, _ = small_campaign
+    (tmp_path / "long.toml").write_text(
+        f'scene = "{folder / "small.toml"}"\npackings = 1\n'
+        '[set]\nequilibrium_time = "2 s"\n')  # a stage iii of minutes: under way when stopped
+    env = {**os.environ, "ROCKIMPACT_CACHE": str(stratum_cache)}
+    command = "import sys; from rockimpact.cli import main; sys.exit(main())"
+    run = subprocess.Popen([sys.executable, "-c", command, "campaign",
+                            str(tmp_path / "long.toml"), "--out", str(tmp_path / "out")],
+                           env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                           text=True, cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob("out/logs/*.log")) and time.monotonic() < deadline:
+            time.sleep(0.5)  # the run's log: the cluster is up and the task started
+        time.sleep(2.0)
+        run.send_signal(signal.SIGTERM)
+        _, err = run.communicate(timeout=120)
+    finally:
+        run.kill()
+    assert run.returncode == 130, err[-2000:]
+    assert "campaign: interrupted; every finished run is kept" in err

@@ -164,7 +164,8 @@ def execute(campaign: Campaign, folder, workers: int | None = None,
     cache = str(cache_folder())
     dem_fe = sum(run.model == "dem-fe" for run in todo.todo)  # BIMPAM's take milliseconds
     try:
-        with _client(scheduler, workers, max(1, dem_fe), cache, outcome, say) as client:
+        with _sigterm_as_ctrl_c(), \
+                _client(scheduler, workers, max(1, dem_fe), cache, outcome, say) as client:
             say(f"campaign: {outcome.workers} worker(s)"
                 + (f" x {outcome.threads_per_worker} Numba thread(s)"
                    if outcome.threads_per_worker else "")
@@ -179,6 +180,29 @@ def execute(campaign: Campaign, folder, workers: int | None = None,
             "the rest")
     outcome.seconds = time.perf_counter() - start
     return outcome
+
+
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c():
+    """Inside, SIGTERM (``kill``, a batch system's time limit) stops the campaign as Ctrl-C
+    does: its tasks cancelled, the cluster closed, every finished run kept and the tables
+    written (a run's or a pluviation's checkpoint is where the next one goes on); a process
+    started in the background ignores SIGINT, so this is how it is stopped."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 def _has_dashboard(client) -> bool:
