@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 
 import dem_throughput
+import numpy as np
 
 
 def run(scale: str = "demo", farfield: str = "fe", raw_steps: int = 2000) -> dict:
@@ -67,8 +68,6 @@ class _ListLengths:
 
     def pair_steps(self, first: int, last: int) -> int:
         """The listed pairs summed over steps first + 1 ... last."""
-        import numpy as np
-
         steps = np.arange(first + 1, last + 1)
         at = np.searchsorted(np.array(self.steps), steps, side="right") - 1
         return int(np.sum(np.array(self.pairs)[at]))

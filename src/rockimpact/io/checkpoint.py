@@ -29,6 +29,7 @@ import importlib
 import io
 import pickle
 import types
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,8 +157,6 @@ CLOCKS = ("simulated", "wall")
 def warn_if_not_bit_for_bit(attrs: dict) -> None:
     """Say where the run that goes on from a checkpoint (its ``attrs``) cannot be the
     uninterrupted run's bit for bit: other threads, code or machine."""
-    import warnings
-
     from ..parallel import threading_report
     from .results import provenance
 
@@ -224,8 +223,6 @@ class Checkpointer(Recorder):
         except (OSError, pickle.PicklingError) as error:
             if not self.best_effort:
                 raise
-            import warnings
-
             warnings.warn(f"the checkpoint {self.path} could not be written at step "
                           f"{self.sim.step} ({type(error).__name__}: {error}); the run goes "
                           "on without it", RuntimeWarning, stacklevel=2)

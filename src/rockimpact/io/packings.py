@@ -22,6 +22,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..errors import RockImpactError
 from ..state import ParticleState
 from .atomic import written_whole
 from .checkpoint import UnreadableCheckpoint
@@ -147,8 +148,6 @@ def _generated_from_checkpoint(generator, seed: int, progress: bool):
     - Where the generator fails (a packing that does not settle, a value that is not
       finite: going on would fail the same way), the checkpoint is removed.
     - Where the process is stopped, or a fresh run fails otherwise, it is kept."""
-    from ..errors import RockImpactError
-
     checkpoint = checkpoint_path(generator, seed)
     going_on = checkpoint.is_file()
     try:
@@ -168,8 +167,6 @@ def _generated_or_removed(generator, seed: int, progress: bool, checkpoint: Path
     """``generator.generate(seed)`` with ``checkpoint``, which is removed where the
     generator fails by its own errors (a RockImpactError other than a checkpoint it cannot
     go on from)."""
-    from ..errors import RockImpactError
-
     try:
         return generator.generate(seed, progress=progress, checkpoint=checkpoint)
     except UnreadableCheckpoint:
