@@ -183,7 +183,8 @@ def _same_packing(a, a_report, b, b_report) -> list:
               if not np.array_equal(getattr(a, name), getattr(b, name))]
     b_report = b_report.as_dict()
     return differ + [k for k, v in a_report.as_dict().items()
-                     if k not in ("seconds", "resumed_at_step") and v != b_report[k]]
+                     if k not in ("seconds", "resumed_at_step", "earlier_sessions")
+                     and v != b_report[k]]
 
 
 @pytest.mark.parametrize("where", ["during the rain", "at the last step"])
@@ -192,7 +193,9 @@ def test_a_stopped_pluviation_goes_on_from_its_checkpoint_to_the_same_packing(
     """A pluviation stopped after a checkpoint goes on from it to the packing and report of
     the run made in one go, bit for bit, also from a checkpoint of the step where the
     settling criterion ends the run (it is asked first, and no step is taken); its seconds
-    add up the work of both sessions, and it says where it went on from."""
+    add up the work of both sessions, and it says where it went on from and which code (the
+    commit and threads) did the work before."""
+    from rockimpact.generate.pluviation import _session
     from rockimpact.io.checkpoint import read_checkpoint
 
     whole, whole_report = uninterrupted
@@ -209,6 +212,7 @@ def test_a_stopped_pluviation_goes_on_from_its_checkpoint_to_the_same_packing(
     before = state["clock"].seconds()
     packing, report = plu.generate(seed=4, checkpoint=path)
     assert report.resumed_at_step == max(steps) and whole_report.resumed_at_step == -1
+    assert report.earlier_sessions == _session(attrs) and whole_report.earlier_sessions == ""
     assert report.steps == last
     assert not _same_packing(packing, report, whole, whole_report)
     assert report.seconds > before > 0
@@ -254,6 +258,28 @@ def test_a_checkpoint_of_another_pluviation_or_run_is_refused(tmp_path, monkeypa
         plu.generate(seed=4, checkpoint=path)
 
 
+def test_a_pluviation_stopped_twice_names_both_earlier_sessions(uninterrupted, tmp_path,
+                                                                monkeypatch):
+    """Stopped in two sessions (of two commits here), the pluviation goes on from its
+    second checkpoint to the packing made in one go, and its report names both sessions'
+    code in order: the first one's travels in the checkpoints."""
+    import rockimpact.generate.pluviation as pluviation
+    from rockimpact.parallel import threading_report
+
+    plu, path = _small_pluviation(), tmp_path / "pluviating.h5"
+    for commit, step in (("first", 3000), ("second", 7000)):
+        with monkeypatch.context() as mp:
+            mp.setattr(pluviation, "provenance", lambda c=commit: {"git_commit": c})
+            _checkpoints_at(mp, {step}, stop_after=1)
+            with pytest.raises(_Stop):
+                plu.generate(seed=4, checkpoint=path)
+    packing, report = plu.generate(seed=4, checkpoint=path)
+    threads = threading_report()["threads"]
+    assert report.earlier_sessions == f"first/{threads}, second/{threads}"
+    assert report.resumed_at_step == 7000
+    assert not _same_packing(packing, report, *uninterrupted)
+
+
 def test_the_cache_goes_on_from_an_interrupted_pluviation_and_then_removes_its_checkpoint(
         uninterrupted, tmp_path, monkeypatch):
     """cached_packing keeps a checkpoint while it pluviates: stopped, it leaves it and no
@@ -290,6 +316,8 @@ def test_the_cache_goes_on_from_an_interrupted_pluviation_and_then_removes_its_c
             _stale_once_read(monkeypatch)
         else:
             kept.write_bytes(content)
+        # said going on from the file's attributes: the stale pickle's are a pluviation's
+        assert goes_on(plu, seed) == (content is None)
         with pytest.warns(UnreadableCacheWarning, match="pluviating-"):
             _, report, _ = cached_packing(plu, seed)
         assert report["resumed_at_step"] == -1 and not kept.exists()

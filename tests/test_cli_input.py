@@ -80,13 +80,22 @@ def test_an_impact_that_must_pluviate_says_so_and_how_long_before_it_starts(tmp_
     assert 10 * 60 < seconds < 40 * 60
     assert (f"pluviating about 150,000 grains into 4 x 4 x 4 m first, roughly "
             f"{seconds / 60:.0f} min") in err
-    # an interrupted pluviation's checkpoint: the run goes on from it, and says so
+    # an interrupted pluviation's checkpoint: the run goes on from it, and says so; an
+    # unreadable file is set aside instead, and the pluviation starts anew
+    import h5py
+
     from rockimpact.io.packings import checkpoint_path
 
-    checkpoint_path(im.ImpactScene().pluviation(), 1).write_bytes(b"")
+    going_on = "4 x 4 x 4 m first (going on from the checkpoint of an interrupted one), roughly"
+    path = checkpoint_path(im.ImpactScene().pluviation(), 1)
+    path.write_bytes(b"")
     cli._announce_pluviation(im.ImpactScene())
-    assert ("4 x 4 x 4 m first (going on from the checkpoint of an interrupted one), roughly"
-            in capsys.readouterr().err)
+    assert going_on not in capsys.readouterr().err
+    with h5py.File(path, "w") as f:
+        f.attrs["phase"] = "pluviation"
+        f.create_dataset("state", data=b"")
+    cli._announce_pluviation(im.ImpactScene())
+    assert going_on in capsys.readouterr().err
     monkeypatch.setattr("rockimpact.io.packings.is_cached", lambda *a: True)
     cli._announce_pluviation(im.ImpactScene())
     assert capsys.readouterr().err == ""

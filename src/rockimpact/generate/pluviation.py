@@ -53,7 +53,9 @@ from ..errors import (ParameterError, RockImpactError, check_fraction, check_non
 from ..io.checkpoint import (Checkpoints, UnreadableCheckpoint, checkpointing,
                              drop_checkpointers, read_checkpoint, warn_if_not_bit_for_bit)
 from ..io.packings import cache_key
+from ..io.results import provenance
 from ..measure.sphere import measure_sphere, row_squared_norms
+from ..parallel import threading_report
 from ..roles import Generator, Operation
 from ..simulation import Simulation
 from ..state import FIXED, ParticleState
@@ -82,7 +84,10 @@ class PluviationReport:
     the deposition), lock_time (when the friction was raised) [s], stiff_time (when the
     contacts reached the law's stiffness after the soft rain) [s], resumed_at_step (the step
     of the checkpoint the deposition went on from, -1 for none; its seconds are the work of
-    every session).
+    every session), earlier_sessions (the git commit and thread count of each earlier
+    session whose checkpoint it went on from, in order, as "commit/threads" joined by
+    ", "; "" for none: the packing is that of the uninterrupted run bit for bit only where
+    they are this one's).
     """
 
     n_grains: int
@@ -102,6 +107,7 @@ class PluviationReport:
     lock_time: float = float("nan")
     stiff_time: float = float("nan")
     resumed_at_step: int = -1
+    earlier_sessions: str = ""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -194,6 +200,14 @@ class _WorkClock:
 
     def __reduce__(self):
         return _WorkClock, (self.seconds(),)
+
+
+def _session(attrs: dict | None = None) -> str:
+    """"commit/threads" of the code that runs now, or of the one that wrote a checkpoint
+    of ``attrs``."""
+    if attrs is None:
+        attrs = {**provenance(), **threading_report()}
+    return f"{attrs.get('git_commit', '?')}/{attrs.get('threads', '?')}"
 
 
 def _mean_kinetic_energy(particles) -> float:
@@ -440,9 +454,9 @@ class Pluviation(Generator):
         clock = _WorkClock()
         every = CHECKPOINT_EVERY if checkpoint_every is None else float(checkpoint_every)
         check_positive("checkpoint_every", every, "s")
-        sim, resumed_at = None, -1
+        sim, resumed_at, earlier = None, -1, []
         if checkpoint is not None and Path(checkpoint).is_file():
-            sim, clock, threshold = self._resume(checkpoint, seed, progress)
+            sim, clock, threshold, earlier = self._resume(checkpoint, seed, progress)
             resumed_at = sim.step
         if sim is None:
             sim, threshold = self._deposition(seed)
@@ -458,12 +472,15 @@ class Pluviation(Generator):
         # a checkpoint is written before the stop is asked: going on, it is asked first
         if resumed_at < 0 or not until(sim):
             context = {"phase": "pluviation", "key": cache_key(self.parameters(), seed),
-                       "seed": int(seed), "threshold": threshold, "clock": clock}
+                       "seed": int(seed), "threshold": threshold, "clock": clock,
+                       "sessions": earlier + [_session()]}
             saving = (None if checkpoint is None else
                       Checkpoints(Path(checkpoint), every, clock="wall", best_effort=True))
             with checkpointing(sim, saving, context, seed=seed):
                 sim.run(until=until, progress="pluviation" if progress else False)
-        return self._packing(sim, hopper, lock, threshold, seed, clock, resumed_at)
+        packing, report = self._packing(sim, hopper, lock, threshold, seed, clock, resumed_at)
+        report.earlier_sessions = ", ".join(earlier)
+        return packing, report
 
     def _deposition(self, seed: int):
         """(the deposition's Simulation, its settling threshold [J]) at its start: the
@@ -494,9 +511,9 @@ class Pluviation(Generator):
         return sim, self.ke_tolerance * m_g_d
 
     def _resume(self, checkpoint, seed: int, progress: bool):
-        """(Simulation, work clock, settling threshold [J]) of the deposition that
-        ``checkpoint`` holds, or an UnreadableCheckpoint (a ParameterError) if it cannot be
-        read or is another's."""
+        """(Simulation, work clock, settling threshold [J], the sessions that wrote it as
+        "commit/threads") of the deposition that ``checkpoint`` holds, or an
+        UnreadableCheckpoint (a ParameterError) if it cannot be read or is another's."""
         path = Path(checkpoint)
         state, attrs = read_checkpoint(path)
         key = cache_key(self.parameters(), seed)
@@ -515,7 +532,9 @@ class Pluviation(Generator):
                   f"(step {sim.step:,}, {sim.time:.3g} s simulated, "
                   f"{state['clock'].seconds() / 60:.0f} min of work)",
                   file=sys.stderr, flush=True)
-        return sim, state["clock"], state["threshold"]
+        # (a checkpoint of before the sessions were kept: the session that wrote it)
+        sessions = state.get("sessions") or [_session(attrs)]
+        return sim, state["clock"], state["threshold"], list(sessions)
 
     def _packing(self, sim, hopper, lock, threshold: float, seed: int, clock: _WorkClock,
                  resumed_at: int):

@@ -22,10 +22,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..errors import RockImpactError
+from ..errors import ParameterError, RockImpactError
 from ..state import ParticleState
 from .atomic import written_whole
-from .checkpoint import UnreadableCheckpoint
+from .checkpoint import UnreadableCheckpoint, read_checkpoint_attrs
 
 
 def save_packing(path, packing: ParticleState, parameters: dict, report: dict, seed: int) -> Path:
@@ -106,8 +106,18 @@ def checkpoint_path(generator, seed: int) -> Path:
 
 def goes_on(generator, seed: int) -> bool:
     """Whether :func:`cached_packing` of ``generator`` and ``seed`` finds the checkpoint of
-    an interrupted one to go on from (if it can be read)."""
-    return getattr(generator, "resumable", False) and checkpoint_path(generator, seed).is_file()
+    an interrupted one to go on from: a file whose attributes say a pluviation's state is
+    in it (read without the state; one whose state then cannot be unpickled is found only
+    when it is read, and set aside)."""
+    if not getattr(generator, "resumable", False):
+        return False
+    path = checkpoint_path(generator, seed)
+    if not path.is_file():
+        return False
+    try:
+        return read_checkpoint_attrs(path).get("phase") == "pluviation"
+    except ParameterError:  # cut short, not HDF5, no state
+        return False
 
 
 def cached_packing(generator, seed: int, progress: bool = False):
