@@ -6,19 +6,18 @@ a fixed time after the launch (the run does not stop when the block rebounds).
                                           [--scale paper] [--seed 1] [--duration 0.11]
 
 Measurement spheres of 0.25 m on the axis (depths 0.3 to 3.5 m below the surface the block
-touches at the launch)
-and at x = 1.2 m (depths 0.6 and 2.0 m), those that fit in the DEM box, every
-``sample_every`` steps: sigma_zz [Pa], coordination [-] and the mass-weighted vertical
-velocity of the grains whose centres are inside [m/s]; the far field's vertical velocity
-at three nodes (the interface under the axis; the side interface, 0.5 m down; half the far
-field's thickness L under the axis) [m/s]; the coupled ledger [J].
+touches at the launch) and at x = 1.2 m (depths 0.6 and 2.0 m), those that fit in the DEM
+box, every ``sample_every`` steps: sigma_zz [Pa], coordination [-] and the mass-weighted
+vertical velocity of the grains whose centres are inside [m/s]; the far field's vertical
+velocity at three nodes (the interface under the axis; the side interface, 0.5 m down; half
+the far field's thickness L under the axis) [m/s]; the coupled ledger [J].
 
-Prints one JSON object: {"scene", "commit", "seconds", "block": {...}, "probes": [...],
-"nodes": {...}, "energy": {...}} (and "history" with ``--history``) where each probe row holds its geostatic sigma_zz (before
-the impact), its peak, the first time after the peak that its grains move up, their
-largest upward speed, the time its stress falls below half the geostatic one and its lowest
-coordination after the peak; times from the launch [s]; energies as changes since the
-launch [J] (largest, smallest, at the end). Uses the public API of the impact scene.
+Prints one JSON object: {"scene", "commit", "seconds", "block", "probes", "nodes",
+"energy", "t_end"} (and "history", every sample, with ``--history``). Each probe row holds
+its geostatic sigma_zz (at the launch), its peak, the first time after the peak that its
+grains move up, their largest upward speed, the time its stress falls below half the
+geostatic one and its lowest coordination after the peak; times from the launch [s];
+energies as changes since the launch [J] (largest, smallest, at the end).
 """
 
 from __future__ import annotations
@@ -31,7 +30,7 @@ import time
 
 import numpy as np
 
-#: Depths of the axis probes below the original surface [m], and the off-axis probes (x, depth).
+#: Depths of the axis probes below the surface [m], and the off-axis probes (x, depth) [m].
 AXIS_DEPTHS = (0.3, 0.6, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5)
 OFF_AXIS = ((1.2, 0.6), (1.2, 2.0))
 PROBE_RADIUS = 0.25  # [m]
@@ -85,7 +84,7 @@ def make_recorder(scene, far_field, surface: float):
             row = {"t": s.time, "block_z": float(s.block.position[2]),
                    "block_vz": float(s.block.velocity[2]),
                    "energy": s.coupled_energy().as_dict(),
-                   "nodes": {k: float(far_field.v[3 * n + 2]) for k, n in nodes.items()}}
+                   "nodes": {k: float(s.farfield.velocity[n, 2]) for k, n in nodes.items()}}
             probes = []
             for point, m in zip(points, measure_spheres(p, s.contacts, points, PROBE_RADIUS)):
                 inside = ((p.position - point) ** 2).sum(axis=1) < PROBE_RADIUS**2
@@ -173,7 +172,7 @@ def main() -> None:
     prepared = prepare(scene, progress=not args.json)
     sim = prepared.sim
     start = start_impact(prepared)
-    names, recorder = make_recorder(scene, sim.coupler.far_field,
+    names, recorder = make_recorder(scene, sim.farfield,
                                    surface=sim.block.position[2] - scene.block_radius)
     recorder.record(sim.snapshot())  # the launch: the geostatic state
     sim.recorders.append(recorder)
