@@ -464,17 +464,21 @@ def test_the_criterion_kernels_agree_with_their_twins_and_with_brute_force():
 #: The small impact scene (tests/helpers.py) from 4 m straight down, on Hertzian grains of
 #: G = 1 GPa (so that they pluviate in seconds) that break at 0.4 GPa
 CRUSHABLE = {"height": 4.0, "theta0": 0.0, "contact": "hertz", "grain_shear_modulus": 1e9,
-             "crushable": 1, "sigma_lim0": 0.4e9, "strength_d0": 0.09,
+             "crushable": 1, "sigma_lim0": 0.2e9, "strength_d0": 0.09,
              "comminution_limit": 0.04}
 
 
 def test_crushable_grains_soften_the_impact_and_report_their_breaks(stratum_cache,
                                                                      monkeypatch):
-    """A 60 kg block from 4 m on 1,000 Hertzian grains (G = 1 GPa) that break at 0.4 GPa,
+    """A 60 kg block from 4 m on 1,000 Hertzian grains (G = 1 GPa) that break at 0.2 GPa,
     against the same packing unbreakable: the crushed stratum decelerates the block less
     and lets it in further (the trend of the paper's Fig. 15); the report counts the
-    breaks, the fines and the grading (finer after at every size), the grains gained 13 a
-    break, and the coupled ledger closes with the breakage booked."""
+    breaks, the fines and the grading (nowhere coarser after, finer somewhere), the grains
+    gained 13 a break, and the coupled ledger closes with the breakage booked. (At 0.4 GPa
+    four to seven grains broke, and whether they softened the impact depended on the
+    packing, which differs from machine to machine: a_z,peak 0.89-1.00 of the unbreakable
+    one's over seeds 1-3 here; at 0.2 GPa 41-60 broke, a_z,peak 0.48-0.52 of it, u_z,max
+    2.5-3.4 times.)"""
     import tomllib
 
     from rockimpact.scenes import impact as im
@@ -487,9 +491,12 @@ def test_crushable_grains_soften_the_impact_and_report_their_breaks(stratum_cach
     assert b["breaks"] >= 3 and "breakage" not in rigid.report
     assert crushed.report["n_grains"] == rigid.report["n_grains"] + 13 * b["breaks"]
     assert b["dt_lowered"] == 0 and 0 < b["fines_fraction"] < 0.05
-    assert b["d50_after"] < b["d50_before"] and b["d10_after"] < b["d10_before"]
+    # no characteristic size grows (d50 stays where the grains that broke were finer)
+    for k in ("d10", "d50", "d60"):
+        assert b[f"{k}_after"] <= b[f"{k}_before"]
     curves = crushed.tables["grading"]  # crushing only makes the stratum finer
     assert np.all(curves["passing_after"] >= curves["passing_before"] - 1e-12)
+    assert np.any(curves["passing_after"] > curves["passing_before"] + 1e-6)
     assert curves["passing_before"][-1] == pytest.approx(1.0)
     assert "grading" not in rigid.tables
     assert crushed.report["energy"]["breakage"] == pytest.approx(b["breakage_energy"])
