@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import time
 
@@ -34,14 +33,6 @@ import numpy as np
 AXIS_DEPTHS = (0.3, 0.6, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5)
 OFF_AXIS = ((1.2, 0.6), (1.2, 2.0))
 PROBE_RADIUS = 0.25  # [m]
-
-
-def commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def probe_points(scene, surface: float) -> tuple[list[str], np.ndarray]:
@@ -160,6 +151,7 @@ def main() -> None:
                     help="also print every sample (key 'history')")
     args = ap.parse_args()
 
+    from rockimpact.io.results import git_commit
     from rockimpact.scenes.impact.runner import start_impact
     from rockimpact.scenes.impact.scene import ImpactScene
     from rockimpact.scenes.impact.stages import prepare
@@ -180,7 +172,7 @@ def main() -> None:
     result = {"scene": {"height": args.height, "restitution": args.restitution,
                         "impedance": args.impedance, "scale": args.scale, "seed": args.seed,
                         "n_grains": len(sim.particles)},
-              "commit": commit(), "seconds": time.perf_counter() - t0,
+              "commit": git_commit(), "seconds": time.perf_counter() - t0,
               **summarise(names, recorder.rows, start.t_start)}
     if args.history:
         result["history"] = {"probes": names, "rows": recorder.rows}

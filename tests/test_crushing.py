@@ -462,7 +462,7 @@ def test_the_criterion_kernels_agree_with_their_twins_and_with_brute_force():
 
 # ---------------------------------------------------------------- the crushable impact
 #: The small impact scene (tests/helpers.py) from 4 m straight down, on Hertzian grains of
-#: G = 1 GPa (so that they pluviate in seconds) that break at 0.4 GPa
+#: G = 1 GPa (so that they pluviate in seconds) that break at 0.2 GPa
 CRUSHABLE = {"height": 4.0, "theta0": 0.0, "contact": "hertz", "grain_shear_modulus": 1e9,
              "crushable": 1, "sigma_lim0": 0.2e9, "strength_d0": 0.09,
              "comminution_limit": 0.04}
@@ -491,9 +491,7 @@ def test_crushable_grains_soften_the_impact_and_report_their_breaks(stratum_cach
     assert b["breaks"] >= 3 and "breakage" not in rigid.report
     assert crushed.report["n_grains"] == rigid.report["n_grains"] + 13 * b["breaks"]
     assert b["dt_lowered"] == 0 and 0 < b["fines_fraction"] < 0.05
-    # no characteristic size grows (d50 stays where the grains that broke were finer)
-    for k in ("d10", "d50", "d60"):
-        assert b[f"{k}_after"] <= b[f"{k}_before"]
+    assert b["d50_after"] < b["d50_before"] and b["d10_after"] < b["d10_before"]
     curves = crushed.tables["grading"]  # crushing only makes the stratum finer
     assert np.all(curves["passing_after"] >= curves["passing_before"] - 1e-12)
     assert np.any(curves["passing_after"] > curves["passing_before"] + 1e-6)
