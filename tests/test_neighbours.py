@@ -66,7 +66,7 @@ def test_pair_histories_are_carried_pair_by_pair_on_both_backends():
     """Springs on a random half list move with their pairs through a re-sort and a new
     list (the grains moved): a pair that persists keeps its spring, a new pair starts at
     zero, on both backends, as the carry by grain ids does."""
-    from rockimpact.dem.neighbours import _pair_keys
+    from rockimpact.dem.neighbours import _by_lower_id, _pair_keys
 
     rng = np.random.default_rng(7)
     n, skin = 600, 0.01
@@ -89,13 +89,92 @@ def test_pair_histories_are_carried_pair_by_pair_on_both_backends():
     def keys(i, off, par):
         return _pair_keys(i, np.repeat(np.arange(n), np.diff(off)), par, np.int64(n))
 
-    by_ids = carry_history(keys(ids0, off0, par0), shear0, keys(ids1, off1, par1))
+    def rows(off):
+        return np.repeat(np.arange(n), np.diff(off))
+
+    # a spring is its row grain's displacement relative to the partner's: carried by ids
+    # as the lower id's, and turned back to the new rows'
+    lower = _by_lower_id(ids0, rows(off0), par0, shear0)
+    by_ids = _by_lower_id(ids1, rows(off1), par1,
+                          carry_history(keys(ids0, off0, par0), lower, keys(ids1, off1, par1)))
     for k in (kernels, reference):
         carried, live = k.carry_pair_history(off0, par0, shear0, order, off1, par1)
         assert np.array_equal(carried, by_ids)
         assert np.array_equal(live, np.any(by_ids != 0, axis=1))
     kept = np.count_nonzero(by_ids[:, 0])
     assert 0.5 * par1.size < kept < par1.size  # most pairs persisted, some are new
+    # some pairs swapped their row and partner grains, and their springs changed sign
+    row_id0 = dict(zip(keys(ids0, off0, par0).tolist(), ids0[rows(off0)].tolist()))
+    new_keys = keys(ids1, off1, par1)
+    swapped = np.array([row_id0.get(key, r) != r
+                        for key, r in zip(new_keys.tolist(), ids1[rows(off1)].tolist())])
+    assert swapped.sum() > 10
+
+
+def test_a_spring_changes_sign_where_a_re_sort_swaps_its_grains(backend):
+    """One pair, its spring (row grain relative to partner) s; the re-sort puts the old
+    partner first: the new row grain's spring is -s."""
+    k = KERNELS[backend]
+    offsets, partners = np.array([0, 1, 1]), np.array([1])
+    spring = np.array([[1e-4, -2e-5, 3e-6]])
+    carried, live = k.carry_pair_history(offsets, partners, spring, np.array([1, 0]), offsets,
+                                         partners)
+    assert np.array_equal(carried, -spring) and live.tolist() == [1]
+    kept, _ = k.carry_pair_history(offsets, partners, spring, np.array([0, 1]), offsets,
+                                   partners)
+    assert np.array_equal(kept, spring)
+
+
+def test_contact_forces_do_not_depend_on_the_grains_order(backend):
+    """A frictional packing with sheared contacts, re-sorted upside down (the cells are
+    z-major, so the lower grain of a resting contact, its row grain, becomes the partner):
+    every grain's force is the same, to round-off, as without the re-sort, step after step,
+    and the grains move the same. A spring carried without its sign would give every
+    swapped pair the opposite tangential force."""
+    rng = np.random.default_rng(3)
+    r, side = 0.02, 0.3
+    # a loose lattice, 6 x 6 x 11, jittered, poured into a box
+    lattice = np.stack(np.meshgrid(*[np.arange(6)] * 2, np.arange(11), indexing="ij"), -1)
+    pos = (lattice.reshape(-1, 3) + 0.5) * 2.4 * r + rng.random((396, 3)) * 0.2 * r
+    radius = r * (0.8 + 0.2 * rng.random(396))
+
+    def poured():
+        sim = Simulation(ParticleState.spheres(pos, radius, 2650.0),
+                         LinearCoulomb(kn=2e5, friction=0.5),
+                         planes=box_planes((0, 0, 0), (side, side, 1.0)), safety=0.2,
+                         backend=backend)
+        sim.run(until=At(seconds=0.3))
+        return sim
+
+    a, b, c = poured(), poured(), poured()
+    ids = a.particles.ids.copy()
+    rows = a.contacts.pair_rows()
+    sprung = np.any(a.contacts.shear != 0.0, axis=1)
+    row_of = {(min(x, y), max(x, y)): x for x, y in
+              zip(ids[rows[sprung]].tolist(), ids[a.contacts.partners[sprung]].tolist())}
+    # b's springs carried by the old rows of their grains, c's by the grains' ids (the
+    # path taken where grains came or went)
+    for sim, old_ids in ((b, None), (c, ids)):
+        sim.particles.position[:, 2] *= -1.0
+        sim.neighbours.rebuild(sim.particles, sim.contacts, [], None, old_ids)  # planes: all
+        sim.particles.position[:, 2] *= -1.0
+        sim.contacts.reference_position = sim.particles.position.copy()
+        sim.refresh()  # the masses follow the re-sorted rows
+        new_ids, new_rows = sim.particles.ids, sim.contacts.pair_rows()
+        swapped = sum(row_of.get((min(x, y), max(x, y)), x) != x for x, y in
+                      zip(new_ids[new_rows].tolist(), new_ids[sim.contacts.partners].tolist()))
+        assert len(row_of) > 50 and swapped > 20  # of 82 sprung contacts, 29 swapped
+    for _ in range(20):
+        for sim in (a, b, c):
+            sim.run(until=At(step=sim.step + 1))
+        oa = np.argsort(a.particles.ids)
+        scale = np.abs(a.particles.force).max()
+        for sim in (b, c):
+            o = np.argsort(sim.particles.ids)
+            assert np.abs(a.particles.force[oa] - sim.particles.force[o]).max() < 1e-9 * scale
+    for sim in (b, c):
+        o = np.argsort(sim.particles.ids)
+        assert np.abs(a.particles.position[oa] - sim.particles.position[o]).max() < 1e-12
 
 
 def test_tangential_history_survives_rebuilds(backend):

@@ -10,7 +10,10 @@ At a rebuild (largest grain displacement > skin/2 since the last one):
    R + r + block_skin; facet walls get the grains within r + skin of each triangle, and
    the planes are marked for the grains within r + skin of them (or holding a spring);
 4. every tangential history is carried to the new lists: a pair's by the old rows of its
-   two grains (a Numba kernel), a facet's and the block's by grain ids.
+   two grains (a Numba kernel), a facet's and the block's by grain ids. A pair's spring is
+   its row grain's displacement relative to its partner's, so it changes sign where the
+   re-sort made the old partner the row grain (before 2026-12-25 it kept its sign: every
+   such pair in contact had its tangential force reversed, about 800 in the demo's impact).
 """
 
 from __future__ import annotations
@@ -28,6 +31,17 @@ def _pair_keys(ids: np.ndarray, rows: np.ndarray, partners: np.ndarray,
     """One key per pair from its grains' ids (``base`` > every id)."""
     a, b = ids[rows], ids[partners]
     return np.minimum(a, b) * base + np.maximum(a, b)
+
+
+def _by_lower_id(ids: np.ndarray, rows: np.ndarray, partners: np.ndarray,
+                 shear: np.ndarray) -> np.ndarray:
+    """The pairs' springs (row grain relative to partner [m]) turned to the grain of lower
+    id relative to the other's, by negating those whose row grain has the higher id (its
+    own inverse: it turns them back too)."""
+    out = shear.copy()
+    swapped = ids[rows] > ids[partners]
+    out[swapped] = -out[swapped]
+    return out
 
 
 def planes_within_reach(position, radius, plane_point, plane_normal, skin, plane_shear):
@@ -108,8 +122,10 @@ class NeighbourList:
         ids = particles.ids if old_ids is None else old_ids
         old_pairs = (contacts.offsets, contacts.partners, contacts.shear)
         base = np.int64(max(ids.max(initial=0), particles.ids.max(initial=0)) + 1)
-        old_pair_keys = (None if same_grains else
-                         _pair_keys(ids, contacts.pair_rows(), contacts.partners, base))
+        if not same_grains:  # carried by the grains' ids, each spring the lower id's
+            old_rows = contacts.pair_rows()
+            old_pair_keys = _pair_keys(ids, old_rows, contacts.partners, base)
+            old_springs = _by_lower_id(ids, old_rows, contacts.partners, contacts.shear)
         old_block = (ids[contacts.block_grains], contacts.block_shear)
         old_facets = [(ids[fc.grain] * max(len(w.triangles), 1) + fc.facet, fc.shear)
                       for fc, w in zip(contacts.facets, facet_walls)]
@@ -134,8 +150,10 @@ class NeighbourList:
             contacts.shear, contacts.active = k.carry_pair_history(*old_pairs, order, offsets,
                                                                    partners)
         else:  # the first list, or grains came or went: carried by grain ids
-            contacts.shear = carry_history(old_pair_keys, old_pairs[2],
-                                           _pair_keys(ids, contacts.pair_rows(), partners, base))
+            rows = contacts.pair_rows()
+            carried = carry_history(old_pair_keys, old_springs,
+                                    _pair_keys(ids, rows, partners, base))
+            contacts.shear = _by_lower_id(ids, rows, partners, carried)
             contacts.active = np.any(contacts.shear != 0.0, axis=1).astype(np.uint8)
         columns = ContactState.pair_force_columns(particles.may_rotate())
         contacts.pair_force = np.zeros((partners.shape[0], columns))

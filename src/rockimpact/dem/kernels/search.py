@@ -122,8 +122,11 @@ def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin, capacity=0):
 def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, partners):
     """The tangential springs of the new half list, carried from the old one: new row k
     was old row ``order[k]``, and a pair (a, b) of the old list sits in row min(a, b) with
-    partner max(a, b) (rows sorted). Pairs that are new start from zero. Returns the
-    springs (M, 3) and whether each is not zero (M,) uint8."""
+    partner max(a, b) (rows sorted). A spring is the row grain's displacement relative to
+    its partner's (:func:`~rockimpact.dem.kernels.forces.pair_forces`), so it changes sign
+    where the re-sort swapped the two grains' roles (the old row grain is the new partner).
+    Pairs that are new start from zero. Returns the springs (M, 3) and whether each is not
+    zero (M,) uint8."""
     out = np.zeros((partners.shape[0], 3))
     live = np.zeros(partners.shape[0], dtype=np.uint8)
     n = offsets.shape[0] - 1
@@ -132,11 +135,12 @@ def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, par
         for p in range(offsets[i], offsets[i + 1]):
             rj = order[partners[p]]
             a, b = (ri, rj) if ri < rj else (rj, ri)
+            sign = 1.0 if ri < rj else -1.0
             for q in range(old_offsets[a], old_offsets[a + 1]):
                 if old_partners[q] == b:
-                    out[p, 0] = old_shear[q, 0]
-                    out[p, 1] = old_shear[q, 1]
-                    out[p, 2] = old_shear[q, 2]
+                    out[p, 0] = sign * old_shear[q, 0]
+                    out[p, 1] = sign * old_shear[q, 1]
+                    out[p, 2] = sign * old_shear[q, 2]
                     live[p] = (out[p, 0] != 0.0) or (out[p, 1] != 0.0) or (out[p, 2] != 0.0)
                     break
                 if old_partners[q] > b:

@@ -42,8 +42,9 @@ def build_pairs(pos, radius, cell_start, lo, inv_cell, dims, skin, capacity=0):
 def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, partners):
     """The tangential springs of the new half list, carried from the old one by pair: new
     row k was old row ``order[k]``; a pair keeps its spring when the same two grains were a
-    pair before, and starts from zero otherwise. Returns the springs (M, 3) and whether each
-    is not zero (M,) uint8."""
+    pair before, and starts from zero otherwise. A spring is the row grain's displacement
+    relative to its partner's: it is negated where the old row grain is the new partner.
+    Returns the springs (M, 3) and whether each is not zero (M,) uint8."""
     n = offsets.shape[0] - 1
     old_rows = np.repeat(np.arange(n), np.diff(old_offsets))
     new_rows = np.repeat(np.arange(n), np.diff(offsets))
@@ -51,7 +52,10 @@ def carry_pair_history(old_offsets, old_partners, old_shear, order, offsets, par
     old_keys = np.minimum(old_rows, old_partners) * n + np.maximum(old_rows, old_partners)
     a, b = order[new_rows], order[partners]
     new_keys = np.minimum(a, b) * n + np.maximum(a, b)
+    # the old list's row grain is the pair's lower old row: the roles swapped where a > b
+    swapped = a > b
     out = carry_history(old_keys, old_shear, new_keys)
+    out[swapped] = -out[swapped]
     return out, np.any(out != 0.0, axis=1).astype(np.uint8)
 
 
