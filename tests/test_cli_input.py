@@ -13,6 +13,8 @@ BAD = [  # (arguments, what the message says); {tmp} is a fresh folder, {file} a
     (["impact", "{tmp}/steep.toml"], "theta0 must lie in [0, 90) [deg], got 90 [deg]"),
     (["impact", "{tmp}/fast.toml", "--out", "{tmp}/run"],
      "safety must lie in (0, 1] (a fraction of the critical time step), got 5 [-]"),
+    (["impact", "{tmp}/skin.toml", "--out", "{tmp}/run"],
+     "fast_skin must be finite and >= 1, got 0.5 [-]"),
     (["impact", "--quality", "draft", "--scale", "paper"],
      "quality 'draft' is the demo scale's box with its own settings; scale 'paper' was given"),
     (["impact", "{tmp}/fast.toml", "--quality", "draft"],
@@ -35,6 +37,7 @@ BAD = [  # (arguments, what the message says); {tmp} is a fresh folder, {file} a
 def test_bad_input_is_refused_by_name_before_any_work(argv, message, tmp_path, capsys):
     (tmp_path / "steep.toml").write_text("theta0 = 90\n")
     (tmp_path / "fast.toml").write_text("scale = 'demo'\nsafety = 5\n")
+    (tmp_path / "skin.toml").write_text("scale = 'demo'\nfast_skin = 0.5\n")
     (tmp_path / "a.file").write_text("")
     fill = {"tmp": str(tmp_path), "file": str(tmp_path / "a.file")}
     assert main([a.format(**fill) for a in argv]) == 2

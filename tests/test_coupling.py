@@ -271,6 +271,7 @@ def test_impact_command_writes_results_figures_and_closes_its_ledger(small_impac
             "energy_error", "n_grains", "steps", "seconds", "bimpam", "stratum_p_wave_speed"}
     assert keys <= s.keys() and s["farfield"] == "fe"
     assert s["quality"] == "custom" and s["quality_error"] is None  # no preset's settings
+    assert s["fast_skin"] == 2.0 and s["rebuilds"] > 0  # the fast grains' own skins, on
     assert s["a_z_peak_g"] > 5 and s["u_z_max"] > 0.005 and s["a_x_peak_g"] > 0
     assert abs(s["energy_error"]) < 0.02
     r = read_results(folder / "fe" / "impact.h5")

@@ -275,3 +275,55 @@ def test_the_planes_are_looked_at_only_by_grains_within_reach(backend, monkeypat
             assert np.array_equal(getattr(sim.particles, name), getattr(every.particles, name))
     sim.planes = box_planes((0, 0, 0), (2, 2, 2))
     assert sim.contacts.planes_near().all()
+
+
+def test_fast_grains_get_their_own_skins_and_miss_no_contact(backend):
+    """Grains thrown at 3-4 m/s into a resting bed and at a wall (as a block throws them):
+    with their own skins (``fast_skin`` 5) the lists are rebuilt at most 0.6 as often as
+    with one skin, every pair that touches at any step is in the list (brute force) and
+    every grain on a plane is marked for it, and the grains move the same to round-off (the
+    widening lists more pairs apart, which exert no force)."""
+    rng = np.random.default_rng(7)
+    r, side = 0.02, 0.3
+    lattice = np.stack(np.meshgrid(np.arange(7), np.arange(7), indexing="ij"), -1)
+    bed = np.column_stack([(lattice.reshape(-1, 2) + 0.5) * 2.05 * r + 0.005,
+                           np.full(49, r)])
+    # three into the bed, one at the wall x = side
+    thrown = np.array([[0.05, 0.1, 0.12], [0.08, 0.2, 0.15], [0.25, 0.15, 0.1],
+                       [0.2, 0.25, 0.2]])
+    pos = np.vstack([bed, thrown])
+    velocity = np.zeros_like(pos)
+    velocity[49:] = [[3.0, 0.5, -2.0], [2.5, -0.5, -3.0], [-3.0, 0.2, -1.5], [4.0, 0, 0]]
+    radius = np.r_[r * (0.9 + 0.1 * rng.random(49)), np.full(4, r)]
+
+    def run(fast_skin):
+        sim = Simulation(ParticleState.spheres(pos, radius, 2650.0, velocity=velocity),
+                         LinearCoulomb(kn=2e5, friction=0.5, restitution=0.5),
+                         planes=box_planes((0, 0, 0), (side, side, 1.0)), skin=0.002,
+                         safety=0.2, backend=backend, fast_skin=fast_skin, fast_skin_steps=40)
+        touched = 0
+        while sim.time < 0.08:
+            sim.run(until=At(step=sim.step + 1))
+            p = sim.particles
+            rows = sim.contacts.pair_rows()
+            listed = set(zip(rows.tolist(), sim.contacts.partners.tolist()))
+            touching = brute_force_pairs(p.position, p.radius, 0.0)
+            assert touching <= listed, f"step {sim.step}: {touching - listed} not listed"
+            touched += len(touching)
+            near = sim.contacts.planes_near()
+            points, normals = sim.forces.plane_geometry()
+            gaps = p.position[:, None, :] - points[None]
+            on = np.einsum("iwk,wk->iw", gaps, normals) < p.radius[:, None]
+            assert np.all(near[on]), f"step {sim.step}: a grain on a plane not marked"
+        return sim, touched
+
+    one, touched = run(1.0)
+    own, _ = run(5.0)
+    assert touched > 300  # pair-steps: the thrown grains hit the bed and each other
+    assert own.neighbours.rebuilds <= 0.6 * one.neighbours.rebuilds
+    assert own.contacts.skin_weight.min() < 0.2  # some grains had 3 half-skins
+    a, b = one.particles, own.particles
+    oa, ob = np.argsort(a.ids), np.argsort(b.ids)
+    assert np.abs(a.velocity[oa]).max() > 0.5  # still moving: nothing came to rest yet
+    assert np.allclose(a.position[oa], b.position[ob], rtol=0, atol=1e-10)
+    assert np.allclose(a.velocity[oa], b.velocity[ob], rtol=0, atol=1e-7)

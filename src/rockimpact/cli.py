@@ -66,7 +66,7 @@ def _demo(args) -> int:
 #: The run facts the impact command prints beside the summary.
 IMPACT_REPORT = ("n_grains", "steps", "impact_time", "seconds", "farfield", "impedance_choice",
                  "stratum_p_wave_speed", "interrupted", "left_the_grains", "labiouse_me",
-                 "psteps_per_s", "rebuilds", "phase_seconds", "quality")
+                 "psteps_per_s", "rebuilds", "fast_skin", "phase_seconds", "quality")
 
 
 #: What an impact run writes into its folder.

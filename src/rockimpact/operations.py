@@ -9,6 +9,7 @@ import numpy as np
 
 from .errors import ParameterError, check_nonnegative, check_positive, check_range
 from .dem.block import launch_velocity, sphere_block
+from .dem.neighbours import FAST_SKIN_STEPS, check_fast_skin
 from .roles import ContactLaw, Operation
 from .triggers import Trigger
 
@@ -50,6 +51,23 @@ class SetRestitution(Operation):
         if self.dashpot is not None:
             changes["dashpot"] = self.dashpot
         sim.law = sim.law.replace(**changes)
+
+
+class SetFastSkin(Operation):
+    """Give the grains that are fast at a rebuild their own Verlet skins, up to
+    ``fast_skin`` x the common one [-] (1: one skin for all), of what they travel in
+    ``fast_skin_steps`` steps [-] (:mod:`rockimpact.dem.neighbours`); from the next rebuild
+    on. The lists then hold more pairs apart and are rebuilt less often: the results move
+    by round-off alone."""
+
+    def __init__(self, fast_skin: float, fast_skin_steps: float = FAST_SKIN_STEPS,
+                 trigger: Trigger | None = None):
+        check_fast_skin(fast_skin, fast_skin_steps)
+        self.fast_skin, self.fast_skin_steps = float(fast_skin), float(fast_skin_steps)
+        self.trigger = trigger
+
+    def apply(self, sim) -> None:
+        sim.neighbours.set_fast_skin(self.fast_skin, self.fast_skin_steps)
 
 
 def resting_height(particles, center_xy, radius: float) -> float:

@@ -16,7 +16,7 @@ from .dem.integrator import VelocityVerlet
 from .dem.interactions import BACKENDS, ContactForces
 from .dem.laws import LinearCoulomb
 from .dem.ledger import EnergyBudget, GrainLedger
-from .dem.neighbours import NeighbourList
+from .dem.neighbours import FAST_SKIN_STEPS, NeighbourList
 from .dem.walls import FacetWall, Plane
 from .errors import ParameterError, TimeStepError, check_positive
 from .progress import ProgressBar
@@ -147,6 +147,14 @@ class Simulation:
         Verlet skin [m]; default 0.1 x the mean grain diameter.
     block_skin : float, optional
         Skin of the block's list [m]; default 4 x ``skin``.
+    fast_skin : float
+        Largest half-skin of a fast grain over the common one [-] (>= 1; 1, the default:
+        one skin for all). A grain fast at a rebuild gets a half-skin of what it travels in
+        ``fast_skin_steps`` steps, within [1, ``fast_skin``] x skin/2, so that the few
+        grains an impact throws set off fewer rebuilds
+        (:mod:`rockimpact.dem.neighbours`; results move by round-off alone).
+    fast_skin_steps : float
+        See ``fast_skin`` [-].
     max_initial_overlap : float
         Largest overlap allowed at the start, as a fraction of the smaller radius [-].
     allow_supercritical : bool
@@ -186,7 +194,8 @@ class Simulation:
                  block: BlockState | None = None,
                  gravity=(0.0, 0.0, -constants.GRAVITY), dt: float | None = None,
                  safety: float = 0.1, skin: float | None = None,
-                 block_skin: float | None = None, max_initial_overlap: float = 0.05,
+                 block_skin: float | None = None, fast_skin: float = 1.0,
+                 fast_skin_steps: float = FAST_SKIN_STEPS, max_initial_overlap: float = 0.05,
                  allow_supercritical: bool = False, backend: str = "numba",
                  farfield: FarField | None = None, coupler: Coupler | None = None,
                  operations: list[Operation] | None = None,
@@ -233,7 +242,8 @@ class Simulation:
             # list saw it: the block's skin must cover that and its own half
             raise ParameterError(f"block_skin must be >= 2 skin = {2 * self.skin:g} m, "
                                  f"got {block_skin:g} [m]")
-        self.neighbours = NeighbourList(self.skin, block_skin, BACKENDS[backend])
+        self.neighbours = NeighbourList(self.skin, block_skin, BACKENDS[backend], fast_skin,
+                                        fast_skin_steps)
         self._rebuild()
         check_initial_overlap(particles, self.contacts, block, self.planes, self.facet_walls,
                               max_initial_overlap)
@@ -391,7 +401,7 @@ class Simulation:
         ``old_ids``: the ids the lists refer to, where grains came or went
         (:meth:`~rockimpact.dem.neighbours.NeighbourList.rebuild`)."""
         self.neighbours.rebuild(self.particles, self.contacts, self.facet_walls, self.block,
-                                old_ids, self.forces.plane_geometry())
+                                old_ids, self.forces.plane_geometry(), self.dt)
         self.refresh()
 
     # ------------------------------------------------------------------ the loop
@@ -552,6 +562,8 @@ class Simulation:
             "dt_critical_component": self.dt_critical_component,
             "time_step_limits": dict(self.time_step_limits),
             "skin": self.skin,
+            "fast_skin": self.neighbours.fast_skin,
+            "fast_skin_steps": self.neighbours.fast_skin_steps,
             "law": str(self.law),
             "backend": self.backend,
             "rebuilds": self.neighbours.rebuilds,

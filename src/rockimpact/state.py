@@ -256,6 +256,12 @@ class ContactState:
         One candidate list per facet wall.
     reference_position : (n, 3) float array
         Grain positions at the last rebuild [m] (the skin criterion).
+    skin_widening : (n,) float array or None
+        How much wider than the common half-skin each grain's own is [m]
+        (:mod:`rockimpact.dem.neighbours`, fast grains); None for one skin.
+    skin_weight : (n,) float array or None
+        (h / h_i)^2, the common half-skin over the grain's own [-]: the drift's weight of
+        each squared displacement in the rebuild criterion (:meth:`drift_weight`).
     """
 
     offsets: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
@@ -271,6 +277,8 @@ class ContactState:
     block_shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     facets: list = field(default_factory=list)
     reference_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    skin_widening: np.ndarray | None = None
+    skin_weight: np.ndarray | None = None
 
     @property
     def n_pairs(self) -> int:
@@ -278,9 +286,19 @@ class ContactState:
 
     def __setstate__(self, state: dict) -> None:
         """A state pickled before :attr:`plane_near` existed (a checkpoint of an older
-        version) marks every grain."""
+        version) marks every grain; one pickled before the grains' own skins has one
+        skin."""
         state.setdefault("plane_near", None)
+        state.setdefault("skin_widening", None)
+        state.setdefault("skin_weight", None)
         self.__dict__.update(state)
+
+    def drift_weight(self, n: int) -> np.ndarray:
+        """:attr:`skin_weight`, ones (one skin) where there is none or it does not fit the
+        ``n`` grains."""
+        if self.skin_weight is None or self.skin_weight.shape[0] != n:
+            self.skin_weight = np.ones(n)
+        return self.skin_weight
 
     def planes_near(self) -> np.ndarray:
         """:attr:`plane_near`, every grain marked where there is none (new planes, an old
@@ -319,8 +337,10 @@ class ContactState:
         return ContactState(**out, facets=facets)
 
 
-def read_only(arr: np.ndarray) -> np.ndarray:
-    """A view of ``arr`` that cannot be written through."""
+def read_only(arr: np.ndarray | None) -> np.ndarray | None:
+    """A view of ``arr`` that cannot be written through (None stays None)."""
+    if arr is None:
+        return None
     view = arr.view()
     view.flags.writeable = False
     return view

@@ -75,11 +75,14 @@ class VelocityVerlet:
 
     def first_half(self, dt: float, particles, contacts, block, walls, step: int) -> float:
         """Half-kick and drift of grains and block, move the walls; returns the largest
-        displacement of a grain or a wall since the last neighbour rebuild [m]."""
+        displacement of a grain or a wall since the last neighbour rebuild [m], a grain's
+        scaled to the common half-skin by its own
+        (:attr:`~rockimpact.state.ContactState.skin_weight`)."""
         p = particles
         dmax2, check = self.kernels.drift(p.position, p.velocity, p.angular_velocity, p.force,
                                           p.torque, self.inv_mass, self.inv_inertia, p.flags,
-                                          contacts.reference_position, dt)
+                                          contacts.reference_position,
+                                          contacts.drift_weight(len(p)), dt)
         if not math.isfinite(check):
             raise_non_finite(p, step)
         wall_disp = max([wall.advance(dt) for wall in walls], default=0.0)

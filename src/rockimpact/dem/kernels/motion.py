@@ -11,11 +11,14 @@ from ...jit import kernel
 
 
 @kernel(parallel=True)  # the digest covers the flags read from flags.py
-def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos, dt):
+def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos, weight, dt):
     """First half of velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v.
 
-    Returns (largest squared displacement since ``ref_pos`` [m2], checksum); the checksum
-    is the sum of those squares and is not finite as soon as any grain is not.
+    Returns (the largest weighted squared displacement since ``ref_pos``, max_i w_i |x_i -
+    ref_i|^2 [m2], checksum); ``weight`` (n,) [-] is (h / h_i)^2, the common half-skin h
+    over the grain's own (:mod:`rockimpact.dem.neighbours`; ones for one skin). The
+    checksum is the sum of the unweighted squares and is not finite as soon as any grain
+    is not.
     """
     n = pos.shape[0]
     h = 0.5 * dt
@@ -34,7 +37,7 @@ def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos,
             pos[i, k] += dt * vel[i, k]
             d = pos[i, k] - ref_pos[i, k]
             d2 += d * d
-        dmax = max(dmax, d2)
+        dmax = max(dmax, d2 * weight[i])
         total += d2
     return dmax, total
 

@@ -8,17 +8,18 @@ import numpy as np
 from ...flags import FIXED, NO_ROTATION
 
 
-def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos, dt):
+def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos, weight, dt):
     """v += dt/2 F/m and w += dt/2 T/I for the free grains (w only where rotation is allowed),
-    then x += dt v; returns the largest squared displacement since ``ref_pos`` and the sum
-    of all of them (a checksum)."""
+    then x += dt v; returns the largest squared displacement since ``ref_pos``, each times
+    its grain's ``weight`` (h / h_i)^2 (the common half-skin over the grain's own), and the
+    sum of the unweighted ones (a checksum)."""
     free = (flags & FIXED) == 0
     spin = free & ((flags & NO_ROTATION) == 0)
     vel[free] += 0.5 * dt * force[free] * inv_mass[free, None]
     omega[spin] += 0.5 * dt * torque[spin] * inv_inertia[spin, None]
     pos += dt * vel
     d2 = np.sum((pos - ref_pos) ** 2, axis=1)
-    return (float(d2.max()) if d2.size else 0.0), float(d2.sum())
+    return (float((d2 * weight).max()) if d2.size else 0.0), float(d2.sum())
 
 
 def predict_velocity(vel, force, inv_mass, flags, dt, out):

@@ -240,7 +240,7 @@ REPORT_UNITS = {
     "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
     "stages.equilibrium_cached": "", "stages.equilibrium_kept": "", "stages.equilibrium_key": "",
     "stages.equilibrium_seconds_computed": "s",
-    "psteps_per_s": "1/s", "rebuilds": "-", "phase_seconds.*": "s", "restarted_at_step": "-",
+    "psteps_per_s": "1/s", "rebuilds": "-", "fast_skin": "-", "phase_seconds.*": "s", "restarted_at_step": "-",
     "breakage.d??_*": "m", "breakage.comminution_limit": "m", "breakage.mass_lost": "kg",
     "breakage.*_energy": "J", "breakage.*": "-", "quality": "", "quality_error": "",
 }
@@ -270,6 +270,7 @@ def run_report(prepared: Prepared, peak_az: float, last_energy: dict) -> dict:
         "energy": {k: v for k, v in last_energy.items() if k != "t"},
         "n_grains": len(sim.particles), "dt": sim.dt, "dt_critical": sim.dt_critical,
         "dt_critical_component": sim.dt_critical_component,
+        "fast_skin": sim.neighbours.fast_skin,
         "farfield": scene.farfield, "impedance_choice": scene.impedance,
         "stratum": prepared.stratum, "stages": prepared.stages,
         **prepared.impedance, **quality_report(scene),

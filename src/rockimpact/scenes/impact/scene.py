@@ -19,6 +19,7 @@ import numpy as np
 
 from ... import constants as paper
 from ...dem.laws import HertzMindlin, LinearCoulomb
+from ...dem.neighbours import FAST_SKIN_STEPS, check_fast_skin
 from ...errors import ParameterError, check_fraction, check_nonnegative, check_positive
 from ...farfield.backends import far_field_backend
 from ...farfield.mesh import check_far_field_geometry
@@ -82,6 +83,12 @@ class ImpactScene:
         DEM steps per far-field step [-].
     safety : float
         DEM time step as a fraction of the critical one [-].
+    fast_skin : float
+        From the launch on, a grain fast at a neighbour rebuild gets a Verlet half-skin of
+        what it travels in 40 steps, up to this many times the common one [-] (>= 1; 1: one
+        skin for all): the few grains the block throws then set off fewer rebuilds
+        (:class:`~rockimpact.operations.SetFastSkin`). The results move by round-off alone,
+        as with the thread count, so it is not part of the scene's identity.
     equilibrium_time : float
         Stage iii's joint relaxation [s].
     max_time : float
@@ -144,6 +151,7 @@ class ImpactScene:
     impedance: str = "paper"
     subcycle: int = 1
     safety: float = 0.25
+    fast_skin: float = 2.0
     equilibrium_time: float = 0.05
     max_time: float = 0.15
     sample_every: int = 20
@@ -174,6 +182,7 @@ class ImpactScene:
                                  "[rad]")
         check_fraction("rain_stiffness", self.rain_stiffness, "the law's stiffness")
         check_fraction("safety", self.safety, "the critical time step")
+        check_fast_skin(self.fast_skin, FAST_SKIN_STEPS)
         if self.contact not in CONTACTS:
             raise ParameterError(f"contact must be one of {list(CONTACTS)}, got {self.contact!r}")
         if self.crushable not in (0, 1):
@@ -266,9 +275,11 @@ class ImpactScene:
         scene and the crushing keys of grains that do not break, so that the keys added for
         Hertzian and crushable grains leave the runs of the others under their names (and
         ``field_every`` of a run that records no velocity field, ``rain_stiffness`` of a
-        stratum rained at full stiffness)."""
+        stratum rained at full stiffness); never ``fast_skin``, which moves results by
+        round-off alone."""
         values = asdict(self)
-        unused = [] if self.contact == "hertz" else ["contact", *HERTZ_KEYS]
+        unused = ["fast_skin"]
+        unused += [] if self.contact == "hertz" else ["contact", *HERTZ_KEYS]
         unused += [] if self.crushable else ["crushable", *CRUSHING_KEYS]
         unused += [] if self.field_every else ["field_every"]
         unused += [] if self.rain_stiffness < 1.0 else ["rain_stiffness"]
@@ -321,7 +332,7 @@ UNITS = {
     "kt_ratio": "-", "friction": "-", "restitution": "-", "deposition_friction": "-",
     "fall_height": "m", "rain_stiffness": "-", "farfield": "", "thickness": "m",
     "element_size": "m", "young": "Pa", "poisson": "-", "farfield_density": "kg/m3", "k0": "-",
-    "impedance": "", "subcycle": "-", "safety": "-", "equilibrium_time": "s", "max_time": "s",
+    "impedance": "", "subcycle": "-", "safety": "-", "fast_skin": "-", "equilibrium_time": "s", "max_time": "s",
     "sample_every": "steps", "seed": "-", "contact": "", "grain_shear_modulus": "Pa",
     "grain_poisson": "-", "crushable": "-", "sigma_lim0": "Pa", "strength_d0": "m",
     "size_exp": "-", "strength_cv": "-", "comminution_limit": "m", "field_every": "s",

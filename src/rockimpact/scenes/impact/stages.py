@@ -17,7 +17,8 @@ iv.  :class:`~rockimpact.farfield.geostatic.SwitchToAbsorbing` (Lysmer-Kuhlemeye
      friction is the only dissipation in the DEM);
 v.   :class:`~rockimpact.operations.LaunchBlock`: the block created in contact with the
      surface at the impact point, V0 = sqrt(2 g H) inclined theta0 from the downward
-     vertical towards +x.
+     vertical towards +x, and :class:`~rockimpact.operations.SetFastSkin`: the grains it
+     throws get their own Verlet skins (``fast_skin``; round-off alone).
 
 A far-field backend without the staged start (``geostatic = False`` in its registry entry,
 e.g. "rigid") takes stages iii-iv without the K0 stress and the switch.
@@ -44,7 +45,7 @@ from ...farfield.backends import far_field_backend
 from ...farfield.geostatic import SetDamping, StartGeostatic, SwitchToAbsorbing
 from ...farfield.mesh import build_far_field_mesh
 from ...materials import ElasticMaterial
-from ...operations import LaunchBlock, RaiseFriction, SetRestitution
+from ...operations import LaunchBlock, RaiseFriction, SetFastSkin, SetRestitution
 from ...roles import Operation
 from ...simulation import Simulation
 from ...state import BlockState
@@ -226,7 +227,10 @@ def impact_operations(scene: ImpactScene, staged: bool) -> list[Operation]:
     iv = [SwitchToAbsorbing(LysmerKuhlemeyer())] if staged else []
     iv += [RaiseFriction(scene.friction),
            SetRestitution(scene.restitution, dashpot=scene.law.dashpot)]
-    v = [LaunchBlock(scene.block_radius, scene.block_mass, scene.height, scene.theta0)]
+    # the fast grains' own skins from the launch on: stage iii, and so a kept end of it,
+    # stays the same with any fast_skin
+    v = [LaunchBlock(scene.block_radius, scene.block_mass, scene.height, scene.theta0),
+         SetFastSkin(scene.fast_skin)]
     breakage = scene.breakage()
     if breakage is not None:  # crushable grains break from the launch on
         v.append(StartBreakage(breakage))
