@@ -1,6 +1,7 @@
 """Where the coupled impact's time goes, against the raw DEM's speed, in one process.
 
     python benchmarks/impact.py --json [--scale demo|paper] [--farfield fe] [--raw-steps N]
+                                      [--fast-skin F]
 
 Runs the coupled impact (stratum from the cache, pluviated the first time) and then the
 standard 25k bed for ``--raw-steps`` steps, and prints one JSON line: the impact's steps,
@@ -11,7 +12,8 @@ and u_z,max (so a faster run shows it computes the same impact). Per listed pair
 impact's and the bed's pair-steps (the pairs in the Verlet list, summed over the steps),
 their listed pairs per grain, and ``pair_ratio``, the coupled pair-steps/s over the bed's:
 the pair kernel's cost is per listed pair, and a pluviated stratum lists more pairs a
-grain than the bed.
+grain than the bed. ``--fast-skin`` sets the scene key ``fast_skin`` (the fast grains' own
+Verlet skins; 1: one skin for all), to time it against the default on the same code.
 """
 
 from __future__ import annotations
@@ -22,10 +24,13 @@ import dem_throughput
 import numpy as np
 
 
-def run(scale: str = "demo", farfield: str = "fe", raw_steps: int = 2000) -> dict:
+def run(scale: str = "demo", farfield: str = "fe", raw_steps: int = 2000,
+        fast_skin: float | None = None) -> dict:
     from rockimpact.scenes import impact as im
 
-    scene = im.ImpactScene.from_dict({"farfield": farfield}, scale=scale)
+    keys = {"farfield": farfield} if fast_skin is None else {"farfield": farfield,
+                                                              "fast_skin": fast_skin}
+    scene = im.ImpactScene.from_dict(keys, scale=scale)
     prepared = im.prepare(scene, reuse_equilibrium=False)  # stage iii timed, not read
     stages = prepared.stages
     lists = _list_lengths(prepared.sim)
@@ -36,7 +41,8 @@ def run(scale: str = "demo", farfield: str = "fe", raw_steps: int = 2000) -> dic
     raw = dem_throughput.run("25k", raw_steps)
     raw_pair_steps = raw["n_pairs"] * raw["steps"]  # a quasi-static bed: one list throughout
     return {
-        "scale": scale, "farfield": farfield, "n_grains": r["n_grains"],
+        "scale": scale, "farfield": farfield, "fast_skin": r["fast_skin"],
+        "n_grains": r["n_grains"],
         "steps": r["steps"], "seconds": r["seconds"], "rebuilds": r["rebuilds"],
         "phase_seconds": r["phase_seconds"],
         "phase_ms_per_step": {k: 1e3 * v / steps for k, v in r["phase_seconds"].items()},
@@ -90,9 +96,12 @@ def main(argv=None) -> int:
     ap.add_argument("--scale", choices=["demo", "paper"], default="demo")
     ap.add_argument("--farfield", default="fe")
     ap.add_argument("--raw-steps", type=int, default=2000)
+    ap.add_argument("--fast-skin", type=float, default=None,
+                    help="the scene key fast_skin [-] (default: the scene's, 2)")
     ap.add_argument("--json", action="store_true", help="print one JSON line")
     args = ap.parse_args(argv)
-    dem_throughput.print_result(run(args.scale, args.farfield, args.raw_steps), args.json)
+    dem_throughput.print_result(run(args.scale, args.farfield, args.raw_steps, args.fast_skin),
+                                args.json)
     return 0
 
 

@@ -14,11 +14,11 @@ from ...jit import kernel
 def drift(pos, vel, omega, force, torque, inv_mass, inv_inertia, flags, ref_pos, weight, dt):
     """First half of velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v.
 
-    Returns (the largest weighted squared displacement since ``ref_pos``, max_i w_i |x_i -
-    ref_i|^2 [m2], checksum); ``weight`` (n,) [-] is (h / h_i)^2, the common half-skin h
-    over the grain's own (:mod:`rockimpact.dem.neighbours`; ones for one skin). The
-    checksum is the sum of the unweighted squares and is not finite as soon as any grain
-    is not.
+    Returns (the largest weighted squared displacement, max over i of c_i d_i^2 [m2], d_i
+    the grain's displacement since ``ref_pos``, and a checksum); ``weight`` (n,) [-] holds
+    c_i = (h / h_i)^2, the common half-skin h over the grain's own
+    (:mod:`rockimpact.dem.neighbours`; ones for one skin). The checksum is the sum of the
+    unweighted squares and is not finite as soon as any grain is not.
     """
     n = pos.shape[0]
     h = 0.5 * dt
