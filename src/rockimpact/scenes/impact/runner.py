@@ -240,7 +240,8 @@ REPORT_UNITS = {
     "stages.*_kinetic*": "J", "stages.equilibrium_steps": "-", "stages.stratum_cached": "",
     "stages.equilibrium_cached": "", "stages.equilibrium_kept": "", "stages.equilibrium_key": "",
     "stages.equilibrium_seconds_computed": "s",
-    "psteps_per_s": "1/s", "rebuilds": "-", "fast_skin": "-", "phase_seconds.*": "s", "restarted_at_step": "-",
+    "psteps_per_s": "1/s", "rebuilds": "-", "fast_skin": "-", "phase_seconds.*": "s",
+    "restarted_at_step": "-",
     "breakage.d??_*": "m", "breakage.comminution_limit": "m", "breakage.mass_lost": "kg",
     "breakage.*_energy": "J", "breakage.*": "-", "quality": "", "quality_error": "",
 }
