@@ -327,3 +327,22 @@ def test_fast_grains_get_their_own_skins_and_miss_no_contact(backend):
     assert np.abs(a.velocity[oa]).max() > 0.5  # still moving: nothing came to rest yet
     assert np.allclose(a.position[oa], b.position[ob], rtol=0, atol=1e-10)
     assert np.allclose(a.velocity[oa], b.velocity[ob], rtol=0, atol=1e-7)
+
+
+def test_a_list_pickled_before_the_fast_skins_keeps_one_skin():
+    """A kept equilibrium or checkpoint of an older version holds a NeighbourList without
+    the fast grains' settings: it comes back with one skin for every grain, and a bad
+    setting is refused by name."""
+    from rockimpact import ParameterError
+    from rockimpact.dem.neighbours import NeighbourList
+
+    old = NeighbourList(0.01, 0.04, kernels).__dict__.copy()
+    del old["fast_skin"], old["fast_skin_steps"]
+    back = NeighbourList.__new__(NeighbourList)
+    back.__setstate__(old)
+    assert back.fast_skin == 1.0 and back._skin_widening(np.full((3, 3), 10.0), 1e-3) is None
+    back.set_fast_skin(2.0)
+    widening = back._skin_widening(np.array([[10.0, 0, 0], [0.0, 0, 0]]), 1e-3)
+    assert np.allclose(widening, [0.005, 0.0])  # capped at 2 half-skins; at rest: none
+    with pytest.raises(ParameterError, match=r"fast_skin must be finite and >= 1, got 0.5 \[-\]"):
+        back.set_fast_skin(0.5)
