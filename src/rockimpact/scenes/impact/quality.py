@@ -107,7 +107,10 @@ def _table(a49, a20, u49, u20) -> dict:
 #: then stratum by stratum). Their numbers are those of docs/data/accuracy_paper.json (a test
 #: checks it). No cheaper box was within 5 %: the 3 m cube (0.28 of the particle-steps, the
 #: standard until then) is 5.5 and 7.5 % low on a_z,peak; the draft is within 4.1 % by its
-#: mean, but its interval spans 15 % and its rebound is 4-5 times the paper scale's.
+#: mean, but its interval spans 15 % and its rebound is 4-5 times the paper scale's. These
+#: are the old code's: after the spring-sign fix of 2026-12-25 the standard preset measured
+#: -0.15 ± 0.86 / -0.49 ± 0.53 % on a_z,peak and +0.05 ± 0.14 / +0.02 ± 0.05 % on u_z,max
+#: (4.9 / 20 m, docs/data/accuracy_paper_after_fix.json); the draft was not rerun.
 QUALITIES = {
     "draft": Quality(
         "draft", "demo", {"safety": 0.4},
