@@ -418,6 +418,9 @@ def main(argv=None) -> int:
     ap.add_argument("--paper-map", action="store_true", help="the map at the paper's scale: "
                     "the settings that keep its stratum, one at a time, over three of its "
                     "packings (benchmarks/accuracy_paper_map.toml)")
+    ap.add_argument("--campaign", type=Path, default=None,
+                    help="with --paper: another campaign file of the reference's points "
+                    "(benchmarks/accuracy_paper_reference.toml: the reference, the presets)")
     ap.add_argument("--report", action="store_true", help="only read the runs on disk")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--figure", type=Path, default=None, help="write the Pareto figure here")
@@ -429,8 +432,10 @@ def main(argv=None) -> int:
     spec, reference_point, folder = (
         (PAPER_MAP_SPEC, PAPER_MAP_REFERENCE, "accuracy_paper_map") if args.paper_map
         else (SPEC, REFERENCE, "accuracy_demo"))
+    if args.campaign and not args.paper:
+        ap.error("--campaign goes with --paper")
     if args.paper:
-        spec, folder = PAPER_SPEC, "accuracy_paper"
+        spec, folder = args.campaign or PAPER_SPEC, "accuracy_paper"
     out = args.out or Path("results") / folder
     campaign = Campaign.from_toml(spec)
     if not args.report:

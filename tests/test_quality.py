@@ -1,6 +1,6 @@
 """Quality presets (issue 16, item 5): each picks its documented settings, states the error
-and cost measured for it (the numbers of docs/data/accuracy_paper.json), and refuses a key
-or a scale that would leave its settings."""
+and cost measured for it (the numbers of docs/data/accuracy_paper_after_fix.json), and
+refuses a key or a scale that would leave its settings."""
 
 import json
 import math
@@ -14,7 +14,7 @@ from rockimpact.scenes.impact.quality import (
     HEIGHTS, OUTPUTS, QUALITIES, RESOLUTION_KEYS, quality_of, quality_report,
 )
 
-MEASURED = Path(__file__).parents[1] / "docs" / "data" / "accuracy_paper.json"
+MEASURED = Path(__file__).parents[1] / "docs" / "data" / "accuracy_paper_after_fix.json"
 #: What the docs (page accuracy, and the CLI's help) say each preset is.
 DOCUMENTED = {
     "draft": {"dem_width": 2.0, "dem_depth": 1.5, "thickness": 1.0, "element_size": 0.5,
@@ -55,7 +55,8 @@ def test_a_scene_off_every_preset_is_custom_and_states_no_error():
 
 def test_the_presets_state_the_numbers_measured_for_them():
     """The error and cost each preset states are those of the stored campaign report
-    (python benchmarks/accuracy.py --paper --json > docs/data/accuracy_paper.json)."""
+    (benchmarks/accuracy_paper_reference.toml's paper report,
+    docs/data/accuracy_paper_after_fix.json)."""
     measured = json.loads(MEASURED.read_text())["presets"]
     assert sorted(measured) == sorted(QUALITIES)
     labels = {"draft": "scale = demo, safety = 0.4",  # the points they were measured on

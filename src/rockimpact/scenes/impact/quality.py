@@ -6,8 +6,8 @@ field's extent and elements, the time step, the grain size, the backend); the la
 the material stay the user's. Each preset carries what was measured for it on the paper's
 reference test (H = 4.9 and 20 m, theta0 = 0, Table 2-3's material, five packings: the
 draft's of its own strata, the standard's and the paper's of the paper's;
-``benchmarks/accuracy_paper.toml``, ``python benchmarks/accuracy.py
---paper --json``, stored in ``docs/data/accuracy_paper.json``; docs page *accuracy*):
+``benchmarks/accuracy_paper_reference.toml`` after the spring-sign fix of 2026-12-25, its
+report stored in ``docs/data/accuracy_paper_after_fix.json``; docs page *accuracy*):
 
 - the bias of its ensemble mean against the paper preset's, with its 95 % interval
   (Welch's for a preset of its own strata, Student's on the differences stratum by stratum
@@ -102,32 +102,31 @@ def _table(a49, a20, u49, u20) -> dict:
     return {"a_z_peak_g": {4.9: a49, 20.0: a20}, "u_z_max": {4.9: u49, 20.0: u20}}
 
 
-#: The presets, measured on 2026-12-24 (benchmarks/accuracy_paper.toml: five packings at
-#: H = 4.9 and 20 m, the draft's its own, the standard's the paper's own, the difference
-#: then stratum by stratum). Their numbers are those of docs/data/accuracy_paper.json (a test
-#: checks it). No cheaper box was within 5 %: the 3 m cube (0.28 of the particle-steps, the
-#: standard until then) is 5.5 and 7.5 % low on a_z,peak; the draft is within 4.1 % by its
-#: mean, but its interval spans 15 % and its rebound is 4-5 times the paper scale's. These
-#: are the old code's: after the spring-sign fix of 2026-12-25 the standard preset measured
-#: -0.15 ± 0.86 / -0.49 ± 0.53 % on a_z,peak and +0.05 ± 0.14 / +0.02 ± 0.05 % on u_z,max
-#: (4.9 / 20 m, docs/data/accuracy_paper_after_fix.json); the draft was not rerun.
+#: The presets, measured on 2026-12-25 after the spring-sign fix
+#: (benchmarks/accuracy_paper_reference.toml: five packings at H = 4.9 and 20 m, the draft's
+#: its own, the standard's the paper's own, the difference then stratum by stratum). Their
+#: numbers are those of docs/data/accuracy_paper_after_fix.json (a test checks it). Before
+#: the fix (2026-12-24, docs/data/accuracy_paper.json) no cheaper box was within 5 %: the
+#: 3 m cube (0.28 of the particle-steps) was 5.5 and 7.5 % low on a_z,peak (not rerun).
+#: The draft is within 5 % on a_z,peak and 8 % on u_z,max by its mean, but its interval
+#: spans 10-15 % and its rebound is 2.5-2.8 times the paper scale's.
 QUALITIES = {
     "draft": Quality(
         "draft", "demo", {"safety": 0.4},
-        bias=_table((-0.0295, 0.1509), (-0.0366, 0.0563), (-0.0405, 0.0687), (-0.0272, 0.0587)),
-        scatter=_table(0.1138, 0.0468, 0.0586, 0.0493), cost=0.0420, grains=12_800,
+        bias=_table((0.0463, 0.1465), (0.0033, 0.0950), (-0.0753, 0.1032), (-0.0508, 0.0697)),
+        scatter=_table(0.0983, 0.0767, 0.0778, 0.0527), cost=0.0424, grains=12_750,
         what="the demo's 2 m x 2 m x 1.5 m box in 1 m of far field, safety 0.4",
-        caveat="e_z 4-5 times the paper scale's (the small box's wave comes back)"),
+        caveat="e_z 2.5-2.8 times the paper scale's (the small box's wave comes back)"),
     "standard": Quality(
         "standard", "paper", {"safety": 0.4, "element_size": 1.0, "subcycle": 4},
-        bias=_table((-0.0012, 0.0222), (-0.0016, 0.0071), (0.0007, 0.0026), (-0.0001, 0.0016)),
-        scatter=_table(0.0901, 0.0242, 0.0286, 0.0242), cost=0.6165, grains=140_600,
+        bias=_table((-0.0015, 0.0086), (-0.0049, 0.0053), (0.0005, 0.0014), (0.0002, 0.0005)),
+        scatter=_table(0.0895, 0.0398, 0.0754, 0.0479), cost=0.6243, grains=140_600,
         what="the paper's 4 m cube in 6 m of far field of 1 m elements subcycled by 4, "
              "safety 0.4"),
     "paper": Quality(
         "paper", "paper", {},
         bias=_table((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
-        scatter=_table(0.0982, 0.0285, 0.0285, 0.0242), cost=1.0, grains=140_600,
+        scatter=_table(0.0933, 0.0402, 0.0751, 0.0480), cost=1.0, grains=140_600,
         what="the paper's 4 m cube in 6 m of far field, l = 0.5 m, safety 0.25"),
 }
 
