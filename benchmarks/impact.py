@@ -28,8 +28,9 @@ def run(scale: str = "demo", farfield: str = "fe", raw_steps: int = 2000,
         fast_skin: float | None = None) -> dict:
     from rockimpact.scenes import impact as im
 
-    keys = {"farfield": farfield} if fast_skin is None else {"farfield": farfield,
-                                                              "fast_skin": fast_skin}
+    keys = {"farfield": farfield}
+    if fast_skin is not None:
+        keys["fast_skin"] = fast_skin
     scene = im.ImpactScene.from_dict(keys, scale=scale)
     prepared = im.prepare(scene, reuse_equilibrium=False)  # stage iii timed, not read
     stages = prepared.stages

@@ -86,11 +86,11 @@ def test_pair_histories_are_carried_pair_by_pair_on_both_backends():
     order, (off1, par1) = half_list(moved, radius[order0])
     ids1 = ids0[order]
 
-    def keys(i, off, par):
-        return _pair_keys(i, np.repeat(np.arange(n), np.diff(off)), par, np.int64(n))
-
     def rows(off):
         return np.repeat(np.arange(n), np.diff(off))
+
+    def keys(i, off, par):
+        return _pair_keys(i, rows(off), par, np.int64(n))
 
     # a spring is its row grain's displacement relative to the partner's: carried by ids
     # as the lower id's, and turned back to the new rows'
@@ -321,7 +321,7 @@ def test_fast_grains_get_their_own_skins_and_miss_no_contact(backend):
     own, _ = run(5.0)
     assert touched > 300  # pair-steps: the thrown grains hit the bed and each other
     assert own.neighbours.rebuilds <= 0.6 * one.neighbours.rebuilds
-    assert own.contacts.skin_weight.min() < 0.2  # some grains had 3 half-skins
+    assert own.contacts.skin_weight.min() < 0.2  # some grains had over 2.2 half-skins
     a, b = one.particles, own.particles
     oa, ob = np.argsort(a.ids), np.argsort(b.ids)
     assert np.abs(a.velocity[oa]).max() > 0.5  # still moving: nothing came to rest yet

@@ -177,19 +177,18 @@ class NeighbourList:
                       for fc, w in zip(contacts.facets, facet_walls)]
 
         widening = self._skin_widening(particles.velocity, dt)
-        # a grain's reach: its radius and its widening (the radius alone where none, so
-        # that one skin lists the same pairs to the last bit)
-        reach = particles.radius if widening is None else particles.radius + widening
-        grid = CellGrid(particles.position, 2.0 * reach.max() + self.skin)
+        widest = (particles.radius if widening is None else particles.radius + widening).max()
+        grid = CellGrid(particles.position, 2.0 * widest + self.skin)
         order, cell_start = k.cell_sort(particles.position, grid.lo, grid.inv_cell, grid.dims)
         particles.permute(order)
         if widening is not None:
-            widening, reach = np.take(widening, order), np.take(reach, order)
-        else:
-            reach = particles.radius
+            widening = np.take(widening, order)
         if contacts.plane_shear.shape[0] == len(particles):
             contacts.plane_shear[...] = np.take(contacts.plane_shear, order, axis=0)
         pos, radius, ids = particles.position, particles.radius, particles.ids
+        # a grain's reach: its radius and its widening (the radius alone where none, so
+        # that one skin lists the same pairs to the last bit)
+        reach = radius if widening is None else radius + widening
         contacts.skin_widening = widening
         contacts.skin_weight = (None if widening is None else
                                 (0.5 * self.skin / (0.5 * self.skin + widening)) ** 2)
