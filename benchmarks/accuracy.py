@@ -204,7 +204,7 @@ def presets_figure(report: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     presets = {entry["point"]: name for name, entry in report["presets"].items()}
-    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 5.2), sharey=True)
     for ax, output, name in zip(axes, ("a_z_peak_g", "u_z_max"), ("a_z,peak", "u_z,max")):
         for k, (label, heights) in enumerate(report["against_paper"].items()):
             for height, marker in zip(("4.9", "20"), ("o", "s")):
@@ -233,8 +233,9 @@ def presets_figure(report: dict, path: Path) -> None:
         ax.set_title(f"{name}: mean / paper - 1 ({n}+ packings each, 95 %)")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("[%] (dotted ± 5 %, dashed ± 10 %)")
-    axes[1].legend(fontsize=6, loc="upper right")
-    fig.tight_layout()
+    handles, labels = axes[1].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=6, loc="lower center", ncol=3)  # below: no point hidden
+    fig.tight_layout(rect=(0.0, 0.16, 1.0, 1.0))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
 
@@ -278,14 +279,18 @@ def welch(a: list, b: list) -> tuple[float | None, float | None]:
 
 #: The paper-scale reference point: the paper's settings (its other keys as the base's)
 PAPER_REFERENCE = {"scale": "paper", "dem_width": 4.0, "dem_depth": 4.0, "safety": 0.25,
-                   "d50": 0.09, "element_size": 0.5, "subcycle": 1}
+                   "d50": 0.09, "element_size": 0.5, "subcycle": 1,
+                   "equilibrium_time": 0.05}
 
 
 def _paper_label(point: dict) -> str:
+    """The point's settings that differ from the paper reference's, the values its own
+    scale sets (the demo's box and stage iii) not counted as changes."""
+    from rockimpact.scenes.impact.scene import SCALES
+
+    own = {**PAPER_REFERENCE, **SCALES.get(point.get("scale"), {})}
     changed = {k: point[k] for k in PAPER_REFERENCE  # in PAPER_REFERENCE's order
-               if k in point and PAPER_REFERENCE[k] != point[k]}
-    if changed.get("scale") == "demo":  # the demo's own box: name the scale only
-        changed = {k: v for k, v in changed.items() if k not in ("dem_width", "dem_depth")}
+               if k in point and own[k] != point[k]}
     return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
                      for k, v in changed.items()) or "paper"
 
@@ -382,10 +387,12 @@ def presets_report(report: dict) -> dict:
     paper's (particle-steps, the heights' mean), its grains."""
     from rockimpact.scenes.impact.quality import OUTPUTS as PRESET_OUTPUTS
     from rockimpact.scenes.impact.quality import QUALITIES
+    from rockimpact.scenes.impact.scene import SCALES
 
     out = {}
     for name, preset in QUALITIES.items():
-        label = _paper_label({**PAPER_REFERENCE, "scale": preset.scale, **preset.settings})
+        label = _paper_label({**PAPER_REFERENCE, **SCALES[preset.scale], "scale": preset.scale,
+                              **preset.settings})
         paper = label == "paper"
         heights = report["paper_reference"] if paper else report["against_paper"].get(label)
         if not heights:

@@ -18,11 +18,11 @@ MEASURED = Path(__file__).parents[1] / "docs" / "data" / "accuracy_paper_after_f
 #: What the docs (page accuracy, and the CLI's help) say each preset is.
 DOCUMENTED = {
     "draft": {"dem_width": 2.0, "dem_depth": 1.5, "thickness": 1.0, "element_size": 0.5,
-              "subcycle": 1, "safety": 0.4},
+              "subcycle": 1, "safety": 0.4, "equilibrium_time": 0.03},
     "standard": {"dem_width": 4.0, "dem_depth": 4.0, "thickness": 6.0, "element_size": 1.0,
-                 "subcycle": 4, "safety": 0.4},
+                 "subcycle": 4, "safety": 0.8, "equilibrium_time": 0.025},
     "paper": {"dem_width": 4.0, "dem_depth": 4.0, "thickness": 6.0, "element_size": 0.5,
-              "subcycle": 1, "safety": 0.25},
+              "subcycle": 1, "safety": 0.25, "equilibrium_time": 0.05},
 }
 
 
@@ -60,12 +60,13 @@ def test_the_presets_state_the_numbers_measured_for_them():
     measured = json.loads(MEASURED.read_text())["presets"]
     assert sorted(measured) == sorted(QUALITIES)
     labels = {"draft": "scale = demo, safety = 0.4",  # the points they were measured on
-              "standard": "safety = 0.4, element_size = 1, subcycle = 4", "paper": "paper"}
+              "standard": "safety = 0.8, element_size = 1, subcycle = 4, equilibrium_time = 0.025",
+              "paper": "paper"}
     for name, preset in QUALITIES.items():
         m = measured[name]
         assert m["point"] == labels[name]
         scene = ImpactScene.from_dict({}, quality=name)
-        assert (scene.dem_width, scene.safety) == {"draft": (2.0, 0.4), "standard": (4.0, 0.4),
+        assert (scene.dem_width, scene.safety) == {"draft": (2.0, 0.4), "standard": (4.0, 0.8),
                                                    "paper": (4.0, 0.25)}[name]
         for output in OUTPUTS:
             for height in HEIGHTS:
@@ -79,6 +80,10 @@ def test_the_presets_state_the_numbers_measured_for_them():
     # cheaper presets cost less, and none states an error it does not carry
     costs = [QUALITIES[n].cost for n in ("draft", "standard", "paper")]
     assert costs == sorted(costs) and costs[-1] == 1.0
+    # the standard's measured error is within 5 % at its 95 % bound, the draft's mean within 10 %
+    for name, limit, bound in (("standard", 0.05, True), ("draft", 0.10, False)):
+        assert all(abs(b) + bound * ci <= limit for o in OUTPUTS
+                   for b, ci in measured[name]["bias"][o].values()), name
     assert all(v == (0.0, 0.0) for o in OUTPUTS for v in QUALITIES["paper"].bias[o].values())
 
 

@@ -604,9 +604,9 @@ def main(argv=None) -> int:
     im.add_argument("--quality", choices=list(QUALITIES), default=None,
                     help="a preset of the box, far field, grains and step, with its measured "
                     "error against the paper's settings (docs: accuracy): draft (the demo box "
-                    "at safety 0.4), standard (the paper's cube at safety 0.4, 1 m elements "
-                    "subcycled by 4) or paper (the paper's); instead of --scale; overrides the "
-                    "file's")
+                    "at safety 0.4), standard (the paper's cube at safety 0.8, 1 m elements "
+                    "subcycled by 4, stage iii 25 ms) or paper (the paper's); instead of "
+                    "--scale; overrides the file's")
     im.add_argument("--crushable", action="store_true", help="crushable Hertz-Mindlin grains "
                     "(scene keys contact = 'hertz', crushable = 1; their parameters from the "
                     "scene file)")

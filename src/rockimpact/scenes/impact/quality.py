@@ -105,11 +105,14 @@ def _table(a49, a20, u49, u20) -> dict:
 #: The presets, measured on 2026-12-25 after the spring-sign fix
 #: (benchmarks/accuracy_paper_reference.toml: five packings at H = 4.9 and 20 m, the draft's
 #: its own, the standard's the paper's own, the difference then stratum by stratum). Their
-#: numbers are those of docs/data/accuracy_paper_after_fix.json (a test checks it). Before
-#: the fix (2026-12-24, docs/data/accuracy_paper.json) no cheaper box was within 5 %: the
-#: 3 m cube (0.28 of the particle-steps) was 5.5 and 7.5 % low on a_z,peak (not rerun).
-#: The draft is within 5 % on a_z,peak and 8 % on u_z,max by its mean, but its interval
-#: spans 10-15 % and its rebound is 2.5-2.8 times the paper scale's.
+#: numbers are those of docs/data/accuracy_paper_after_fix.json (a test checks it). The
+#: standard was safety 0.4 with the paper's 50 ms of stage iii until then (within 0.5 %, at
+#: 0.62 of the cost); the step of 0.8 alone costs 0.31 (safety 1.0 as much: the settling
+#: law caps the step at 0.81), stage iii halved takes it to 0.23 (docs page accuracy).
+#: Before the fix (docs/data/accuracy_paper.json) the 3 m cube (0.28 of the particle-steps)
+#: was 5.5 and 7.5 % low on a_z,peak (not rerun). The draft is within 5 % on a_z,peak and
+#: 8 % on u_z,max by its mean, but its interval spans 10-15 % and its rebound is 2.5-2.8
+#: times the paper scale's.
 QUALITIES = {
     "draft": Quality(
         "draft", "demo", {"safety": 0.4},
@@ -118,16 +121,20 @@ QUALITIES = {
         what="the demo's 2 m x 2 m x 1.5 m box in 1 m of far field, safety 0.4",
         caveat="e_z 2.5-2.8 times the paper scale's (the small box's wave comes back)"),
     "standard": Quality(
-        "standard", "paper", {"safety": 0.4, "element_size": 1.0, "subcycle": 4},
-        bias=_table((-0.0015, 0.0086), (-0.0049, 0.0053), (0.0005, 0.0014), (0.0002, 0.0005)),
-        scatter=_table(0.0895, 0.0398, 0.0754, 0.0479), cost=0.6243, grains=140_600,
+        "standard", "paper",
+        {"safety": 0.8, "element_size": 1.0, "subcycle": 4, "equilibrium_time": 0.025},
+        bias=_table((-0.0127, 0.0123), (-0.0020, 0.0301), (0.0046, 0.0050), (0.0015, 0.0070)),
+        scatter=_table(0.0983, 0.0339, 0.0773, 0.0441), cost=0.2268, grains=140_600,
         what="the paper's 4 m cube in 6 m of far field of 1 m elements subcycled by 4, "
-             "safety 0.4"),
+             "safety 0.8, stage iii 25 ms",
+        caveat="its step is 0.8 of the critical one, so its energy ledger closes to 0.6-0.9 % "
+               "(the paper's settings: 0.05-0.08 %)"),
     "paper": Quality(
         "paper", "paper", {},
         bias=_table((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
         scatter=_table(0.0933, 0.0402, 0.0751, 0.0480), cost=1.0, grains=140_600,
-        what="the paper's 4 m cube in 6 m of far field, l = 0.5 m, safety 0.25"),
+        what="the paper's 4 m cube in 6 m of far field, l = 0.5 m, safety 0.25, "
+             "stage iii 50 ms"),
 }
 
 
