@@ -81,8 +81,8 @@ def test_the_presets_state_the_numbers_measured_for_them():
     costs = [QUALITIES[n].cost for n in ("draft", "standard", "paper")]
     assert costs == sorted(costs) and costs[-1] == 1.0
     # the standard's measured error is within 5 % at its 95 % bound, the draft's mean within 10 %
-    for name, limit, bound in (("standard", 0.05, True), ("draft", 0.10, False)):
-        assert all(abs(b) + bound * ci <= limit for o in OUTPUTS
+    for name, limit, ci_weight in (("standard", 0.05, 1.0), ("draft", 0.10, 0.0)):
+        assert all(abs(b) + ci_weight * ci <= limit for o in OUTPUTS
                    for b, ci in measured[name]["bias"][o].values()), name
     assert all(v == (0.0, 0.0) for o in OUTPUTS for v in QUALITIES["paper"].bias[o].values())
 

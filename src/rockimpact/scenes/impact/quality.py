@@ -123,11 +123,11 @@ QUALITIES = {
     "standard": Quality(
         "standard", "paper",
         {"safety": 0.8, "element_size": 1.0, "subcycle": 4, "equilibrium_time": 0.025},
-        bias=_table((-0.0127, 0.0123), (-0.0020, 0.0301), (0.0046, 0.0050), (0.0015, 0.0070)),
+        bias=_table((-0.0127, 0.0123), (-0.0020, 0.0301), (0.0046, 0.0050), (0.00152, 0.0070)),
         scatter=_table(0.0983, 0.0339, 0.0773, 0.0441), cost=0.2268, grains=140_600,
         what="the paper's 4 m cube in 6 m of far field of 1 m elements subcycled by 4, "
              "safety 0.8, stage iii 25 ms",
-        caveat="its step is 0.8 of the critical one, so its energy ledger closes to 0.6-0.9 % "
+        caveat="its step is 0.8 of the critical one, so its energy ledger closes to 0.65-0.84 % "
                "(the paper's settings: 0.05-0.08 %)"),
     "paper": Quality(
         "paper", "paper", {},
