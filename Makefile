@@ -38,8 +38,9 @@ bench: $(STAMP)
 # the paper's campaigns (examples/paper/*.toml) at demo scale, and the tables the docs draw
 # (examples/paper/results/<name>/: campaign.csv, ensemble.csv, histories.csv, probes.csv,
 # and field.csv where the campaign records the velocity field);
-# about 2 h here, the strata of the demo scale cached (Cu = 1.25 and 2, the stiffer law and
-# the Hertzian grains of Fig. 15 pluviate 18 of their own; fig15_crushing alone takes 67 min)
+# about 1.5 h here (2026-12-25), the strata of the demo scale cached (Cu = 1.25 and 2, the
+# stiffer law and the Hertzian grains of Fig. 15 pluviate 23 of their own; fig15_crushing
+# alone takes 44 min)
 paper: $(STAMP)
 	for f in examples/paper/*.toml; do \
 	  n=$$(basename $$f .toml); \

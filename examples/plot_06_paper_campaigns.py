@@ -94,8 +94,8 @@ def history_figure(groups, title, histories=HISTORIES):
 # *paper*; the ``_stiff`` campaigns).
 READINGS = (("", "90 MPa"), ("_stiff", "190 MPa"))
 # The paper's own scale (the 4 m cube of 141k grains in L = 6 m) over five packings, from
-# the stored tables of ``benchmarks/accuracy_paper.toml`` (the reference of docs page
-# *accuracy*), at H = 4.9 and 20 m.
+# the stored tables of the reference points of ``benchmarks/accuracy_paper_reference.toml``
+# (docs page *accuracy*), at H = 4.9 and 20 m.
 
 
 def paper_scale(kind):
@@ -243,7 +243,7 @@ K_ACTIVE = (1 - np.sin(np.radians(35))) / (1 + np.sin(np.radians(35)))
 K_PASSIVE = 1.0 / K_ACTIVE
 fig, grid = plt.subplots(2, 2, figsize=(10, 7.2), constrained_layout=True)
 SPHERES = ((0.0, "C3"), (1.11, "C0"), (2.22, "C2"))
-under_k_min, beside_k_max = {}, {}
+under_k_min, beside_k_start, beside_k_max = {}, {}, {}
 panels = [(grid[0], f"fig03_reference{suffix}", label, style)
           for (suffix, label), style in zip(READINGS, ("o-", "^--"))]
 panels.append((grid[1], None, "paper scale", "o-"))
@@ -264,6 +264,7 @@ for axes, name, label, style in panels:
             if quantity == "k_0":  # as drawn: while every packing's impact lasts
                 under_k_min[label] = float(np.nanmin(mean))
             elif quantity == "k_1":
+                beside_k_start[label] = float(mean[0])  # the first sample every packing has
                 beside_k_max[label] = float(np.nanmax(mean))
 for axes in grid:
     axes[1].axhline(K_ACTIVE, color="k", ls=":", lw=1, label="$k_a$ (35 deg)")

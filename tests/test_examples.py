@@ -122,9 +122,12 @@ def _paper_campaigns(m):
     assert np.all(np.diff(a_z) < 0) and np.all(a_x[1:] > 2 * a_x[0])
     assert 1e6 < m.plate_modulus < 1e8  # a plate-load modulus of a soil [Pa]
     # under the block the stress path turns towards the active state, beside it towards
-    # the passive one (the paper's Fig. 8); the coordination under the block falls
+    # the passive one (the paper's Fig. 8): sigma_x passes sigma_z there, from a k below
+    # one at the first sample (1 ms, near the strata's K0 of 0.9); the coordination under
+    # the block falls
     for reading in ("90 MPa", "190 MPa", "paper scale"):
-        assert m.under_k_min[reading] < 0.6 < 1.2 < m.beside_k_max[reading]
+        assert m.under_k_min[reading] < 0.6 < m.beside_k_start[reading] < 1.0 \
+            < m.beside_k_max[reading]
     for reading in ("90 MPa", "190 MPa"):
         assert max(m.coordination_min[reading].values()) < 4.0
     # the velocity field (Fig. 7): the grains under the block move down with it at 5 ms,
