@@ -387,12 +387,10 @@ def presets_report(report: dict) -> dict:
     paper's (particle-steps, the heights' mean), its grains."""
     from rockimpact.scenes.impact.quality import OUTPUTS as PRESET_OUTPUTS
     from rockimpact.scenes.impact.quality import QUALITIES
-    from rockimpact.scenes.impact.scene import SCALES
 
     out = {}
     for name, preset in QUALITIES.items():
-        label = _paper_label({**PAPER_REFERENCE, **SCALES[preset.scale], "scale": preset.scale,
-                              **preset.settings})
+        label = _paper_label({"scale": preset.scale, **preset.settings})
         paper = label == "paper"
         heights = report["paper_reference"] if paper else report["against_paper"].get(label)
         if not heights:
