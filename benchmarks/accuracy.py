@@ -56,6 +56,9 @@ SPEC = Path(__file__).with_name("accuracy_demo.toml")
 PAPER_SPEC = Path(__file__).with_name("accuracy_paper.toml")
 PAPER_MAP_SPEC = Path(__file__).with_name("accuracy_paper_map.toml")
 OUTPUTS = ("a_z_peak_g", "u_z_max", "t_az_peak", "e_z")
+#: The outputs the paper report adds for an inclined launch (theta0 > 0): the block's
+#: tangential peak and restitution (the paper's Figs. 10-13)
+INCLINED_OUTPUTS = OUTPUTS + ("a_x_peak_g", "e_x")
 #: The reference point of the demo map: the demo scene's defaults
 REFERENCE = {"safety": 0.25, "farfield": "fe", "subcycle": 1, "element_size": 0.5, "d50": 0.09}
 #: The reference point of the paper-scale map: the paper's settings
@@ -218,8 +221,9 @@ def presets_figure(report: dict, path: Path) -> None:
                 if label in presets:
                     ax.plot(x, 100 * e["relative_difference"], marker, ms=13,
                             mfc="none", mec="k")
+                if label in presets and height == "4.9":  # named once: the rings show both
                     ax.annotate(presets[label], (x, 100 * e["relative_difference"]),
-                                xytext=(8, -3), textcoords="offset points", fontsize=8)
+                                xytext=(8, 6), textcoords="offset points", fontsize=8)
         ax.plot(1.0, 0.0, "*", ms=12, color="k")
         ax.annotate("paper", (1.0, 0.0), xytext=(-30, 5), textcoords="offset points",
                     fontsize=8)
@@ -295,14 +299,22 @@ def _paper_label(point: dict) -> str:
                      for k, v in changed.items()) or "paper"
 
 
-def _reference_stats(runs: list, folder: Path) -> dict:
+def _ledger_range(runs: list) -> list:
+    """[smallest, largest] |energy-ledger residual| of the runs over the block's energy [-]
+    (a step near the critical one lets it grow: the standard preset's caveat)."""
+    residuals = [abs(r["energy_error"]) for r in runs if _finite(r.get("energy_error"))]
+    return [min(residuals), max(residuals)] if residuals else [None, None]
+
+
+def _reference_stats(runs: list, folder: Path, outputs=OUTPUTS) -> dict:
     from rockimpact.campaign import interval
 
-    ref = {"n": len(runs), "seeds": sorted(r["seed"] for r in runs), **_cost(runs)}
-    for o in OUTPUTS:
+    ref = {"n": len(runs), "seeds": sorted(r["seed"] for r in runs), **_cost(runs),
+           "ledger_residual": _ledger_range(runs)}
+    for o in outputs:
         n, mean, std, ci = interval([r.get(o) for r in runs])
         ref[o] = {"mean": mean, "std": std, "ci95": ci}
-    ref["scatter"] = {o: ref[o]["std"] / ref[o]["mean"] for o in OUTPUTS}
+    ref["scatter"] = {o: ref[o]["std"] / ref[o]["mean"] for o in outputs}
     splits = [energy_split(folder / "runs" / f"{r['key']}.h5", r["e_kin_in"]) for r in runs]
     ref["energy_split"] = {}
     for k in splits[0]:
@@ -332,7 +344,7 @@ def _paired(runs: list, paper: list, output: str) -> tuple[float | None, float |
     return tuple(None if v is None or not math.isfinite(v) else v for v in (mean, ci))
 
 
-def _against(runs: list, paper: list) -> dict:
+def _against(runs: list, paper: list, outputs=OUTPUTS) -> dict:
     """One point against the paper reference at one height: the relative difference of each
     output's mean (``paired``: stratum by stratum where the point runs on the reference's own
     packings, else Welch's of the two means), one packing's relative scatter, and the cost
@@ -341,10 +353,10 @@ def _against(runs: list, paper: list) -> dict:
 
     cost, paper_cost = _cost(runs), _cost(paper)
     paired = _same_packings(runs, paper)
-    out = {"n": len(runs), **cost, "paired": paired,
+    out = {"n": len(runs), **cost, "ledger_residual": _ledger_range(runs), "paired": paired,
            "cost_ratio": cost["particle_steps_per_run"] / paper_cost["particle_steps_per_run"],
            "seconds_ratio": cost["seconds_per_run"] / paper_cost["seconds_per_run"]}
-    for o in OUTPUTS:
+    for o in outputs:
         n, mean, std, _ = interval([r.get(o) for r in runs])
         difference, ci = (_paired(runs, paper, o) if paired
                           else welch([r.get(o) for r in runs], [r.get(o) for r in paper]))
@@ -353,30 +365,44 @@ def _against(runs: list, paper: list) -> dict:
     return out
 
 
+def _launch(row: dict) -> tuple[float, float]:
+    """(fall height [m], theta0 [deg]) of a run (a campaign that sweeps no theta0 launches
+    at 0)."""
+    theta0 = row.get("theta0")
+    return row["height"], 0.0 if theta0 is None or not _finite(theta0) else float(theta0)
+
+
+def _launch_key(height: float, theta0: float) -> str:
+    """The report's key of a launch: the height [m] alone at theta0 = 0 (as the reports
+    before theta0 was a key), else with its inclination [deg]."""
+    return f"{height:g}" if theta0 == 0.0 else f"{height:g}, theta0 = {theta0:g}"
+
+
 def paper_report(rows: list, folder: Path) -> dict:
-    """The paper-scale reference at each height, every other point against it (on its own
-    packings: Welch; on the paper's: pair by pair), and the quality presets' measured error
-    and cost."""
+    """The paper-scale reference at each launch (height, theta0), every other point against
+    it (on its own packings: Welch; on the paper's: pair by pair), and the quality presets'
+    measured error and cost."""
     out = {"paper_reference": {}, "against_paper": {}, "bimpam": {}}
     dem = [r for r in rows if r["model"] == "dem-fe"]
-    for height in sorted({r["height"] for r in dem}):
-        key = f"{height:g}"
+    for launch in sorted({_launch(r) for r in dem}):
+        key = _launch_key(*launch)
         points = {}
         for r in dem:
-            if r["height"] == height:
+            if _launch(r) == launch:
                 points.setdefault(_paper_label(r), []).append(r)
         paper = points.pop("paper", [])
         if not paper:
             continue
-        out["paper_reference"][key] = _reference_stats(paper, folder)
+        outputs = OUTPUTS if launch[1] == 0.0 else INCLINED_OUTPUTS
+        out["paper_reference"][key] = _reference_stats(paper, folder, outputs)
         for label, runs in points.items():
-            out["against_paper"].setdefault(label, {})[key] = _against(runs, paper)
-        bimpam = [r for r in rows if r["model"] == "bimpam" and r["height"] == height]
+            out["against_paper"].setdefault(label, {})[key] = _against(runs, paper, outputs)
+        bimpam = [r for r in rows if r["model"] == "bimpam" and _launch(r) == launch]
         if bimpam:
             out["bimpam"][key] = {o: {"value": bimpam[0][o],
                                       "error": bimpam[0][o] / out["paper_reference"][key][o]["mean"]
                                       - 1.0}
-                                  for o in OUTPUTS if _finite(bimpam[0].get(o))}
+                                  for o in outputs if _finite(bimpam[0].get(o))}
     out["presets"] = presets_report(out)
     return out
 

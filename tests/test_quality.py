@@ -15,6 +15,9 @@ from rockimpact.scenes.impact.quality import (
 )
 
 MEASURED = Path(__file__).parents[1] / "docs" / "data" / "accuracy_paper_after_fix.json"
+#: The standard preset at the paper's largest height and steepest inclination
+#: (benchmarks/accuracy_paper_stress.toml's report)
+STRESSED = Path(__file__).parents[1] / "docs" / "data" / "accuracy_paper_stress.json"
 #: What the docs (page accuracy, and the CLI's help) say each preset is.
 DOCUMENTED = {
     "draft": {"dem_width": 2.0, "dem_depth": 1.5, "thickness": 1.0, "element_size": 0.5,
@@ -85,6 +88,29 @@ def test_the_presets_state_the_numbers_measured_for_them():
         assert all(abs(b) + ci_weight * ci <= limit for o in OUTPUTS
                    for b, ci in measured[name]["bias"][o].values()), name
     assert all(v == (0.0, 0.0) for o in OUTPUTS for v in QUALITIES["paper"].bias[o].values())
+
+
+def test_the_standard_states_what_it_gave_at_38_6_m_and_60_deg():
+    """The standard's caveat quotes its stored runs at H = 38.6 m and theta0 = 60 deg: every
+    packing ran (none stopped by its step), paired with the paper's settings on the same
+    packings, its biases and the range of its ledger as measured."""
+    stressed = json.loads(STRESSED.read_text())
+    point = stressed["presets"]["standard"]
+    assert point["point"] == "safety = 0.8, element_size = 1, subcycle = 4, equilibrium_time = 0.025"
+    runs = stressed["against_paper"][point["point"]]
+    launches = ("38.6", "4.9, theta0 = 60")
+    assert sorted(runs) == sorted(launches)
+    assert all(runs[k]["n"] == 5 and runs[k]["paired"] for k in launches)
+    caveat = QUALITIES["standard"].caveat
+    for output, name in (("a_z_peak_g", "a_z,peak"), ("u_z_max", "u_z,max")):
+        quoted = " and ".join(f"{100 * b:+.1f} ± {100 * ci:.1f} %"
+                              for b, ci in (point["bias"][output][k] for k in launches))
+        assert f"{name} is {quoted}" in caveat or f"{name} {quoted}" in caveat, (name, quoted)
+    low = min(runs[k]["ledger_residual"][0] for k in launches)
+    high = max(runs[k]["ledger_residual"][1] for k in launches)
+    assert f"ledger within {100 * low:.2f}-{100 * high:.2f} %" in caveat
+    # the paper's settings close their ledger an order tighter at the same launches
+    assert max(r["ledger_residual"][1] for r in stressed["paper_reference"].values()) < 0.1 * high
 
 
 def test_a_preset_refuses_its_own_keys_given_otherwise_and_another_scale():

@@ -95,13 +95,17 @@ class Quality:
                 f"by {pair(self.scatter, 'u_z_max', False)}"
                 + (f"; {self.caveat}" if self.caveat else "")
                 + f"; {self.cost:.2g} x the paper's particle-steps, {self.grains:,} grains "
-                "(measured on the paper's reference test, theta0 = 0)")
+                "(these measured on the paper's reference test, theta0 = 0)")
 
 
 def _table(a49, a20, u49, u20) -> dict:
     return {"a_z_peak_g": {4.9: a49, 20.0: a20}, "u_z_max": {4.9: u49, 20.0: u20}}
 
 
+#: The standard preset away from the heights it was chosen at (its caveat's numbers:
+#: benchmarks/accuracy_paper_stress.toml, the paper's five packings pair by pair; its report
+#: docs/data/accuracy_paper_stress.json, a test checks the caveat against it).
+#:
 #: The presets, measured on 2026-12-25 after the spring-sign fix
 #: (benchmarks/accuracy_paper_reference.toml: five packings at H = 4.9 and 20 m, the draft's
 #: its own, the standard's the paper's own, the difference then stratum by stratum). Their
@@ -128,7 +132,10 @@ QUALITIES = {
         what="the paper's 4 m cube in 6 m of far field of 1 m elements subcycled by 4, "
              "safety 0.8, stage iii 25 ms",
         caveat="its step is 0.8 of the critical one, so its energy ledger closes to 0.65-0.84 % "
-               "(the paper's settings: 0.05-0.08 %)"),
+               "(the paper's settings: 0.05-0.08 %); checked at H = 38.6 m and at theta0 = 60 "
+               "deg (4.9 m) too, where it held and its a_z,peak is +0.8 ± 4.0 % and -0.5 ± "
+               "4.7 % off the paper's settings', u_z,max +0.3 ± 0.3 % and +0.4 ± 1.2 %, its "
+               "ledger within 0.28-1.00 %"),
     "paper": Quality(
         "paper", "paper", {},
         bias=_table((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
