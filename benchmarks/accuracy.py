@@ -209,19 +209,22 @@ def presets_figure(report: dict, path: Path) -> None:
     presets = {entry["point"]: name for name, entry in report["presets"].items()}
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 5.2), sharey=True)
     for ax, output, name in zip(axes, ("a_z_peak_g", "u_z_max"), ("a_z,peak", "u_z,max")):
+        launches = list(report["paper_reference"])
         for k, (label, heights) in enumerate(report["against_paper"].items()):
-            for height, marker in zip(("4.9", "20"), ("o", "s")):
+            named = False
+            for height, marker in zip(launches, "osD^v<>"):
                 v = heights.get(height)
                 if v is None:
                     continue
                 x, e = v["cost_ratio"], v[output]
                 ax.errorbar(x, 100 * e["relative_difference"], yerr=100 * e["ci95"],
                             fmt=marker, color=f"C{k}", capsize=2, ms=5,
-                            label=f"{label}, H = {height} m")
+                            label=f"{label}, {_launch_words(height)}")
                 if label in presets:
                     ax.plot(x, 100 * e["relative_difference"], marker, ms=13,
                             mfc="none", mec="k")
-                if label in presets and height == "4.9":  # named once: the rings show both
+                if label in presets and not named:  # named once: the rings show the rest
+                    named = True
                     ax.annotate(presets[label], (x, 100 * e["relative_difference"]),
                                 xytext=(8, 6), textcoords="offset points", fontsize=8)
         ax.plot(1.0, 0.0, "*", ms=12, color="k")
@@ -365,11 +368,11 @@ def _against(runs: list, paper: list, outputs=OUTPUTS) -> dict:
     return out
 
 
-def _launch(row: dict) -> tuple[float, float]:
-    """(fall height [m], theta0 [deg]) of a run (a campaign that sweeps no theta0 launches
-    at 0)."""
-    theta0 = row.get("theta0")
-    return row["height"], 0.0 if theta0 is None or not _finite(theta0) else float(theta0)
+def _launch(row: dict, theta0: float = 0.0) -> tuple[float, float]:
+    """(fall height [m], theta0 [deg]) of a run; ``theta0``: the campaign's own where its
+    rows carry none (a campaign's rows hold only the keys its points and sweeps set)."""
+    value = row.get("theta0")
+    return row["height"], float(value) if _finite(value) else float(theta0)
 
 
 def _launch_key(height: float, theta0: float) -> str:
@@ -378,17 +381,24 @@ def _launch_key(height: float, theta0: float) -> str:
     return f"{height:g}" if theta0 == 0.0 else f"{height:g}, theta0 = {theta0:g}"
 
 
-def paper_report(rows: list, folder: Path) -> dict:
+def _launch_words(key: str) -> str:
+    """A launch's report key in words: "H = 4.9 m" or "H = 4.9 m, theta0 = 60 deg"."""
+    height, _, inclination = key.partition(", ")
+    return f"H = {height} m" + (f", {inclination} deg" if inclination else "")
+
+
+def paper_report(rows: list, folder: Path, theta0: float = 0.0) -> dict:
     """The paper-scale reference at each launch (height, theta0), every other point against
     it (on its own packings: Welch; on the paper's: pair by pair), and the quality presets'
-    measured error and cost."""
+    measured error and cost. ``theta0`` [deg]: the campaign's base value, for rows that
+    carry none."""
     out = {"paper_reference": {}, "against_paper": {}, "bimpam": {}}
     dem = [r for r in rows if r["model"] == "dem-fe"]
-    for launch in sorted({_launch(r) for r in dem}):
+    for launch in sorted({_launch(r, theta0) for r in dem}):
         key = _launch_key(*launch)
         points = {}
         for r in dem:
-            if _launch(r) == launch:
+            if _launch(r, theta0) == launch:
                 points.setdefault(_paper_label(r), []).append(r)
         paper = points.pop("paper", [])
         if not paper:
@@ -397,7 +407,7 @@ def paper_report(rows: list, folder: Path) -> dict:
         out["paper_reference"][key] = _reference_stats(paper, folder, outputs)
         for label, runs in points.items():
             out["against_paper"].setdefault(label, {})[key] = _against(runs, paper, outputs)
-        bimpam = [r for r in rows if r["model"] == "bimpam" and _launch(r) == launch]
+        bimpam = [r for r in rows if r["model"] == "bimpam" and _launch(r, theta0) == launch]
         if bimpam:
             out["bimpam"][key] = {o: {"value": bimpam[0][o],
                                       "error": bimpam[0][o] / out["paper_reference"][key][o]["mean"]
@@ -475,7 +485,7 @@ def main(argv=None) -> int:
     if gathered.missing:
         print(f"{len(gathered.missing)} runs missing in {out}", file=sys.stderr)
     if args.paper:
-        report = paper_report(gathered.rows, out)
+        report = paper_report(gathered.rows, out, float(campaign.base.get("theta0", 0.0)))
         if args.figure:
             presets_figure(report, args.figure)
         print(json.dumps(report, indent=1))

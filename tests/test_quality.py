@@ -96,7 +96,9 @@ def test_the_standard_states_what_it_gave_at_38_6_m_and_60_deg():
     packings, its biases and the range of its ledger as measured."""
     stressed = json.loads(STRESSED.read_text())
     point = stressed["presets"]["standard"]
-    assert point["point"] == "safety = 0.8, element_size = 1, subcycle = 4, equilibrium_time = 0.025"
+    # the report's label of the preset's own settings (a changed preset leaves the JSON stale)
+    assert point["point"] == ", ".join(f"{k} = {v:g}"
+                                       for k, v in QUALITIES["standard"].settings.items())
     runs = stressed["against_paper"][point["point"]]
     launches = ("38.6", "4.9, theta0 = 60")
     assert sorted(runs) == sorted(launches)

@@ -102,10 +102,6 @@ def _table(a49, a20, u49, u20) -> dict:
     return {"a_z_peak_g": {4.9: a49, 20.0: a20}, "u_z_max": {4.9: u49, 20.0: u20}}
 
 
-#: The standard preset away from the heights it was chosen at (its caveat's numbers:
-#: benchmarks/accuracy_paper_stress.toml, the paper's five packings pair by pair; its report
-#: docs/data/accuracy_paper_stress.json, a test checks the caveat against it).
-#:
 #: The presets, measured on 2026-12-25 after the spring-sign fix
 #: (benchmarks/accuracy_paper_reference.toml: five packings at H = 4.9 and 20 m, the draft's
 #: its own, the standard's the paper's own, the difference then stratum by stratum). Their
@@ -116,7 +112,10 @@ def _table(a49, a20, u49, u20) -> dict:
 #: Before the fix (docs/data/accuracy_paper.json) the 3 m cube (0.28 of the particle-steps)
 #: was 5.5 and 7.5 % low on a_z,peak (not rerun). The draft is within 5 % on a_z,peak and
 #: 8 % on u_z,max by its mean, but its interval spans 10-15 % and its rebound is 2.5-2.8
-#: times the paper scale's.
+#: times the paper scale's. The standard away from the heights it was chosen at (its
+#: caveat's numbers): benchmarks/accuracy_paper_stress.toml, H = 38.6 m and theta0 = 60 deg on
+#: the paper's five packings pair by pair, its report docs/data/accuracy_paper_stress.json (a
+#: test checks the caveat against it).
 QUALITIES = {
     "draft": Quality(
         "draft", "demo", {"safety": 0.4},
