@@ -110,9 +110,9 @@ def _table(a49, a20, u49, u20) -> dict:
 #: 0.62 of the cost); the step of 0.8 alone costs 0.31 (safety 1.0 as much: the settling
 #: law caps the step at 0.81), stage iii halved takes it to 0.23 (docs page accuracy).
 #: The 3 m cube (0.42 of the particle-steps at the paper's step) is within 3.1 % on average
-#: after the fix (5.4-7.4 % low before it), but on its own packings, so bounded by their
-#: scatter (15 % at 4.9 m), not paired. The draft is within 5 % on a_z,peak and
-#: 8 % on u_z,max by its mean, but its interval spans 10-15 % and its rebound is 2.5-2.8
+#: after the fix (5.4-7.4 % low before it, inside the intervals), on its own packings, so
+#: bounded by their scatter (15 % at 4.9 m), not paired. The draft is within 5 % on a_z,peak
+#: and 8 % on u_z,max by its mean, but its interval spans 10-15 % and its rebound is 2.5-2.8
 #: times the paper scale's. The standard away from the heights it was chosen at (its
 #: caveat's numbers): benchmarks/accuracy_paper_stress.toml, H = 38.6 m and theta0 = 60 deg on
 #: the paper's five packings pair by pair, its report docs/data/accuracy_paper_stress.json (a
