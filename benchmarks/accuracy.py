@@ -29,9 +29,11 @@ Prints one JSON object: {"reference", "points": [...], "bimpam", "time_step_orde
 
     python benchmarks/accuracy.py --paper --json [--out DIR] [--figure PATH]
 
-reads (or, without ``--report``, runs) ``benchmarks/accuracy_paper.toml`` into DIR
-(results/accuracy_paper): the paper-scale reference (issue 16, item 1) at H = 4.9 and 20 m
-over its packings, every output's mean and 95 % interval and the energy split over the
+reads (or, without ``--report``, runs) ``benchmarks/accuracy_paper.toml`` (or the file of
+``--campaign``) into DIR (results/accuracy_paper): the paper-scale reference (issue 16, item
+1) at each launch (height, and theta0 where it is not 0) over its packings, every output's
+mean and 95 % interval (a_x,peak and e_x too for an inclined launch), the range of the
+energy ledger's residual, and the energy split over the
 impact (the change of each store of the coupled ledger from the launch to the end, over the
 block's kinetic energy at impact, from the first sample of the impact's ledger, at most
 ``sample_every`` steps after the launch; the far field's static loads' work enters the
@@ -39,9 +41,9 @@ total with a minus sign), BIMPAM beside, and every other point against it (the d
 the 3 m cube, at their steps, each with its own packings: the relative difference of the
 means, point / paper - 1, with Welch's 95 % interval; the paper's cube at other settings,
 on the reference's own packings: the mean of the relative differences, stratum by stratum,
-with Student's; one packing's relative scatter, and the cost over the paper's), and under "presets" the numbers that
-``rockimpact.scenes.impact.quality`` states for each preset. Its figure: each point's |bias|
-against its cost, the presets ringed.
+with Student's; one packing's relative scatter, and the cost over the paper's), and under
+"presets" the numbers that ``rockimpact.scenes.impact.quality`` states for each preset. Its
+figure: each point's bias against its cost, the presets ringed.
 """
 
 from __future__ import annotations
