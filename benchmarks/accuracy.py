@@ -289,7 +289,7 @@ def welch(a: list, b: list) -> tuple[float | None, float | None]:
 #: The paper-scale reference point: the paper's settings (its other keys as the base's)
 PAPER_REFERENCE = {"scale": "paper", "dem_width": 4.0, "dem_depth": 4.0, "safety": 0.25,
                    "d50": 0.09, "element_size": 0.5, "subcycle": 1,
-                   "equilibrium_time": 0.05}
+                   "equilibrium_time": 0.05, "thickness": 6.0}
 
 
 def _paper_label(point: dict) -> str:
