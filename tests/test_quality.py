@@ -91,7 +91,7 @@ def test_the_presets_state_the_numbers_measured_for_them():
 
 
 def test_the_standard_states_what_it_gave_at_38_6_m_and_60_deg():
-    """The standard's caveat quotes its stored runs at H = 38.6 m and theta0 = 60 deg: every
+    """The standard's caveat quotes its stored runs at H = 38.6 m, theta0 = 60 deg and both: every
     packing ran (none stopped by its step), paired with the paper's settings on the same
     packings, its biases and the range of its ledger as measured."""
     stressed = json.loads(STRESSED.read_text())
@@ -100,13 +100,14 @@ def test_the_standard_states_what_it_gave_at_38_6_m_and_60_deg():
     assert point["point"] == ", ".join(f"{k} = {v:g}"
                                        for k, v in QUALITIES["standard"].settings.items())
     runs = stressed["against_paper"][point["point"]]
-    launches = ("38.6", "4.9, theta0 = 60")
+    launches = ("38.6", "4.9, theta0 = 60", "38.6, theta0 = 60")  # in the caveat's order
     assert sorted(runs) == sorted(launches)
     assert all(runs[k]["n"] == 5 and runs[k]["paired"] for k in launches)
     caveat = QUALITIES["standard"].caveat
     for output, name in (("a_z_peak_g", "a_z,peak"), ("u_z_max", "u_z,max")):
-        quoted = " and ".join(f"{100 * b:+.1f} ± {100 * ci:.1f} %"
-                              for b, ci in (point["bias"][output][k] for k in launches))
+        cells = [f"{100 * b:+.1f} ± {100 * ci:.1f} %"
+                 for b, ci in (point["bias"][output][k] for k in launches)]
+        quoted = ", ".join(cells[:-1]) + " and " + cells[-1]
         assert f"{name} is {quoted}" in caveat or f"{name} {quoted}" in caveat, (name, quoted)
     low = min(runs[k]["ledger_residual"][0] for k in launches)
     high = max(runs[k]["ledger_residual"][1] for k in launches)

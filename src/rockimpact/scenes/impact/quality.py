@@ -114,9 +114,9 @@ def _table(a49, a20, u49, u20) -> dict:
 #: bounded by their scatter (15 % at 4.9 m), not paired. The draft is within 5 % on a_z,peak
 #: and 8 % on u_z,max by its mean, but its interval spans 10-15 % and its rebound is 2.5-2.8
 #: times the paper scale's. The standard away from the heights it was chosen at (its
-#: caveat's numbers): benchmarks/accuracy_paper_stress.toml, H = 38.6 m and theta0 = 60 deg on
-#: the paper's five packings pair by pair, its report docs/data/accuracy_paper_stress.json (a
-#: test checks the caveat against it).
+#: caveat's numbers): benchmarks/accuracy_paper_stress.toml, H = 38.6 m, theta0 = 60 deg and
+#: both, on the paper's five packings pair by pair, its report
+#: docs/data/accuracy_paper_stress.json (a test checks the caveat against it).
 QUALITIES = {
     "draft": Quality(
         "draft", "demo", {"safety": 0.4},
@@ -132,10 +132,10 @@ QUALITIES = {
         what="the paper's 4 m cube in 6 m of far field of 1 m elements subcycled by 4, "
              "safety 0.8, stage iii 25 ms",
         caveat="its step is 0.8 of the critical one, so its energy ledger closes to 0.65-0.84 % "
-               "(the paper's settings: 0.05-0.08 %); checked at H = 38.6 m and at theta0 = 60 "
-               "deg (4.9 m) too, where it held and its a_z,peak is +0.8 ± 4.0 % and -0.5 ± "
-               "4.7 % off the paper's settings', u_z,max +0.3 ± 0.3 % and +0.4 ± 1.2 %, its "
-               "ledger within 0.28-1.00 %"),
+               "(the paper's settings: 0.05-0.08 %); checked at H = 38.6 m, at theta0 = 60 deg "
+               "(4.9 m) and at both too, where it held and its a_z,peak is +0.8 ± 4.0 %, -0.5 ± "
+               "4.7 % and +2.0 ± 2.9 % off the paper's settings', u_z,max +0.3 ± 0.3 %, +0.4 ± "
+               "1.2 % and +0.4 ± 1.1 %, its ledger within 0.28-1.60 %"),
     "paper": Quality(
         "paper", "paper", {},
         bias=_table((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
