@@ -112,8 +112,10 @@ def test_the_standard_states_what_it_gave_at_38_6_m_and_60_deg():
     low = min(runs[k]["ledger_residual"][0] for k in launches)
     high = max(runs[k]["ledger_residual"][1] for k in launches)
     assert f"ledger within {100 * low:.2f}-{100 * high:.2f} %" in caveat
-    # the paper's settings close their ledger an order tighter at the same launches
-    assert max(r["ledger_residual"][1] for r in stressed["paper_reference"].values()) < 0.1 * high
+    # the paper's settings close their ledger an order tighter, launch by launch
+    for k in launches:
+        assert stressed["paper_reference"][k]["ledger_residual"][1] < 0.1 * runs[k][
+            "ledger_residual"][1], k
 
 
 def test_a_preset_refuses_its_own_keys_given_otherwise_and_another_scale():

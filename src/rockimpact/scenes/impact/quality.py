@@ -134,9 +134,9 @@ QUALITIES = {
         caveat="its step is 0.8 of the critical one, so its energy ledger closes to 0.65-0.84 % "
                "(the paper's settings: 0.05-0.08 %); checked at H = 38.6 m, at theta0 = 60 deg "
                "(4.9 m) and at 38.6 m with theta0 = 60 deg too, where it held and its a_z,peak "
-               "is +0.8 ± 4.0 %, -0.5 ± "
-               "4.7 % and +2.0 ± 2.9 % off the paper's settings', u_z,max +0.3 ± 0.3 %, +0.4 ± "
-               "1.2 % and +0.4 ± 1.1 %, its ledger within 0.28-1.60 %"),
+               "is +0.8 ± 4.0 %, -0.5 ± 4.7 % and +2.0 ± 2.9 % off the paper's settings', "
+               "u_z,max +0.3 ± 0.3 %, +0.4 ± 1.2 % and +0.4 ± 1.1 %, its ledger within "
+               "0.28-1.60 %"),
     "paper": Quality(
         "paper", "paper", {},
         bias=_table((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
