@@ -210,8 +210,8 @@ def presets_figure(report: dict, path: Path) -> None:
 
     presets = {entry["point"]: name for name, entry in report["presets"].items()}
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 5.2), sharey=True)
+    launches = list(report["paper_reference"])
     for ax, output, name in zip(axes, ("a_z_peak_g", "u_z_max"), ("a_z,peak", "u_z,max")):
-        launches = list(report["paper_reference"])
         for k, (label, heights) in enumerate(report["against_paper"].items()):
             named = False
             for height, marker in zip(launches, "osD^v<>"):
@@ -225,10 +225,10 @@ def presets_figure(report: dict, path: Path) -> None:
                 if label in presets:
                     ax.plot(x, 100 * e["relative_difference"], marker, ms=13,
                             mfc="none", mec="k")
-                if label in presets and not named:  # named once: the rings show the rest
-                    named = True
-                    ax.annotate(presets[label], (x, 100 * e["relative_difference"]),
-                                xytext=(8, 6), textcoords="offset points", fontsize=8)
+                    if not named:  # named once: the rings show the rest
+                        named = True
+                        ax.annotate(presets[label], (x, 100 * e["relative_difference"]),
+                                    xytext=(8, 6), textcoords="offset points", fontsize=8)
         ax.plot(1.0, 0.0, "*", ms=12, color="k")
         ax.annotate("paper", (1.0, 0.0), xytext=(-30, 5), textcoords="offset points",
                     fontsize=8)
@@ -395,12 +395,14 @@ def paper_report(rows: list, folder: Path, theta0: float = 0.0) -> dict:
     measured error and cost. ``theta0`` [deg]: the campaign's base value, for rows that
     carry none."""
     out = {"paper_reference": {}, "against_paper": {}, "bimpam": {}}
-    dem = [r for r in rows if r["model"] == "dem-fe"]
-    for launch in sorted({_launch(r, theta0) for r in dem}):
+    by_launch = {}
+    for r in rows:
+        by_launch.setdefault(_launch(r, theta0), []).append(r)
+    for launch, launched in sorted(by_launch.items()):
         key = _launch_key(*launch)
         points = {}
-        for r in dem:
-            if _launch(r, theta0) == launch:
+        for r in launched:
+            if r["model"] == "dem-fe":
                 points.setdefault(_paper_label(r), []).append(r)
         paper = points.pop("paper", [])
         if not paper:
@@ -409,7 +411,7 @@ def paper_report(rows: list, folder: Path, theta0: float = 0.0) -> dict:
         out["paper_reference"][key] = _reference_stats(paper, folder, outputs)
         for label, runs in points.items():
             out["against_paper"].setdefault(label, {})[key] = _against(runs, paper, outputs)
-        bimpam = [r for r in rows if r["model"] == "bimpam" and _launch(r, theta0) == launch]
+        bimpam = [r for r in launched if r["model"] == "bimpam"]
         if bimpam:
             out["bimpam"][key] = {o: {"value": bimpam[0][o],
                                       "error": bimpam[0][o] / out["paper_reference"][key][o]["mean"]
